@@ -1,0 +1,33 @@
+# perilam: `make demo` and `make test` do all the set-up on a fresh machine.
+PY      ?= python3
+VENV    ?= .venv
+BIN     := $(VENV)/bin
+STAMP   := $(VENV)/.installed
+export NUMBA_CACHE_DIR ?= $(CURDIR)/.numba_cache
+
+.PHONY: venv demo test validation bench clean
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/perilam cut --n 100 --steps 2000 --cut-length 2.0 --fiber-angle 45 --out demo-out/cut
+	@echo "demo pictures: demo-out/cut/*.png (damage_zoom.png, forces.png); ParaView: demo-out/cut/series.pvd"
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q -x
+
+validation: $(STAMP)
+	$(BIN)/python docs/make_validation.py
+
+bench: $(STAMP)
+	$(BIN)/python bench/tension.py
+	$(BIN)/python bench/cutting.py
+
+clean:
+	rm -rf demo-out validation-out .numba_cache

@@ -1,0 +1,26 @@
+"""perilam: ordinary state-based peridynamics (OSB-PD) of UD-CFRP laminae.
+
+Public API (units: mm, N, MPa, s; density t/mm^3):
+
+    material    Lamina, Isotropic, rotated_stiffness
+    body        rectangle, remove_disc, Body
+    family      build_family, bond_kinds
+    laminate    build_bond_system, effective_stiffness
+    scenarios   TensionCase / build_tension, CuttingCase / build_cutting
+    config      TensionConfig, CuttingConfig, load, parse
+    job         run(config, out=None) -> Result(summary, fields, history)
+"""
+from . import config
+from .body import Body, rectangle, remove_disc
+from .config import CuttingConfig, TensionConfig
+from .family import build_family
+from .job import Result, build, run
+from .laminate import build_bond_system, effective_stiffness
+from .material import Isotropic, Lamina, rotated_stiffness
+
+__all__ = [
+    "Body", "rectangle", "remove_disc", "build_family", "build_bond_system", "effective_stiffness",
+    "Isotropic", "Lamina", "rotated_stiffness", "config", "TensionConfig", "CuttingConfig",
+    "run", "build", "Result",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,438 @@
+"""The OSB-PD laminate model of Oterkus & Madenci (MODEL.md, "OSB-PD laminate theory").
+
+Setup is numpy over flat bond arrays; the hot loops are the numba kernels at the bottom
+(``dilatation_kernel``, ``force_kernel``), each citing the equation it implements.
+
+Energy of point k (the model's own strain-energy density, from which the force state
+follows by differentiation):
+
+    W_k = a theta_k^2 + delta * sum_j G^b_kj b_kj s_kj^2 |xi_kj| w_kj
+    theta_k = d delta sum_j G^d_kj s_kj Lambda_kj w_kj
+    b_kj = bFT + muF bF_k + muT bT_k
+
+with w_kj = (partial-volume factor) * V_j, and G^d, G^b the surface-correction factors of
+the bond (1 without correction).  Differentiating the total energy sum_k W_k V_k gives the
+pairwise force density along the deformed bond,
+
+    f_kj = [ 2 delta a d G^d Lambda/|xi| (theta_k + theta_j) + 2 delta G^b (b_kj + b_jk) s ] w_kj,
+
+which is MODEL.md's t_kj - t_jk with the surface correction applied.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit, prange
+
+from .body import MATERIAL, Body
+from .family import ARBITRARY, FIBRE, MATRIX, Family, bond_kinds, lattice_directions
+
+#: failure classes of a bond (index into the critical-stretch tables)
+FAIL_MATRIX = 0  # matrix and arbitrary bonds: Yt/E2, Yc/E2
+FAIL_FIBRE = 1  # fibre bonds: Xt/E1, Xc/E1
+FAIL_NEVER = 2  # bonds into fictitious layers: the grips/fixture are perfectly bonded
+
+#: uniform strain used to derive the surface-correction factors (MODEL.md)
+CORRECTION_STRAIN = 1.0e-3
+
+
+class ConfigurationError(ValueError):
+    """A setting that the model cannot run with; the message names the field."""
+
+    def __init__(self, field_name: str, message: str):
+        self.field = field_name
+        super().__init__(f"{field_name}: {message}")
+
+
+@dataclass
+class LaminateConstants:
+    """The model parameters of MODEL.md for one body (per point where they vary)."""
+
+    a: float  # MPa, (Q12 - Q66)/2
+    d: float  # 1/mm^4, 2/(pi h delta^3)
+    bFT: float  # MPa/mm^4, 6 Q66/(pi h delta^4)
+    bF: np.ndarray  # (N,) MPa/mm^4
+    bT: np.ndarray  # (N,) MPa/mm^4
+    horizon: float
+
+
+@dataclass
+class BondSystem:
+    """Flat arrays the kernels run over; built once, mutated only in ``intact``."""
+
+    x: np.ndarray  # (N, 2) reference positions, mm
+    offsets: np.ndarray  # (N+1,) int64
+    neighbours: np.ndarray  # (nb,) int32
+    weight: np.ndarray  # (nb,) partial volume * V_j, mm^3 (damage bookkeeping)
+    wd: np.ndarray  # (nb,) G^d * weight: dilatation weight
+    kb: np.ndarray  # (nb,) 2 delta G^b (b_kj + b_jk) weight: bond stiffness, N/mm^3
+    kind: np.ndarray  # (nb,) int8 FIBRE / MATRIX / ARBITRARY
+    fail_class: np.ndarray  # (nb,) int8
+    intact: np.ndarray  # (nb,) uint8
+    s_tension: np.ndarray  # (3,) critical stretch in tension per failure class
+    s_compression: np.ndarray  # (3,) critical stretch (magnitude) in compression
+    A: float  # 2 delta a d
+    dd: float  # d delta
+    constants: LaminateConstants
+    point_factors: dict = field(default_factory=dict)
+
+    @property
+    def n_points(self) -> int:
+        return len(self.x)
+
+    @property
+    def n_bonds(self) -> int:
+        return len(self.neighbours)
+
+
+# --------------------------------------------------------------------------- setup
+
+
+def fibre_bond_check(phi: float, horizon_factor: float, tolerance: float) -> None:
+    """Refuse a fibre angle whose interior family holds no fibre or no matrix bond inside
+    the tolerance, and say which horizon factor or tolerance would work."""
+    dirs = lattice_directions(horizon_factor)
+    kinds = bond_kinds(dirs, phi, tolerance)
+    missing = [name for code, name in ((FIBRE, "fibre"), (MATRIX, "matrix")) if not np.any(kinds == code)]
+    if not missing:
+        return
+    # suggestions: the smallest horizon factor (same tolerance), the smallest tolerance
+    # (same horizon) that give both kinds
+    ok_m = next(
+        (m for m in np.arange(3.0, 8.01, 1.0) if _has_both(lattice_directions(m), phi, tolerance)), None
+    )
+    angles = _offaxis_angles(dirs, phi)
+    tol_needed = np.degrees(max(angles)) + 0.01
+    hint = []
+    if ok_m is not None:
+        hint.append(f"--horizon-factor {ok_m:g}")
+    hint.append(f"--tolerance {tol_needed:.2f}")
+    raise ConfigurationError(
+        "fiber_angle_deg",
+        f"fibre angle {np.degrees(phi) % 180:.2f} deg (from +x) leaves no {' and no '.join(missing)} "
+        f"bond within +/-{np.degrees(tolerance):g} deg in a horizon of {horizon_factor:g} dx "
+        f"(bond directions on the grid are discrete); use " + " or ".join(hint),
+    )
+
+
+def _has_both(dirs, phi, tol):
+    k = bond_kinds(dirs, phi, tol)
+    return np.any(k == FIBRE) and np.any(k == MATRIX)
+
+
+def _offaxis_angles(dirs, phi):
+    """Smallest angle of any bond to the fibre axis, and to the transverse axis (rad)."""
+    n = np.array([np.cos(phi), np.sin(phi)])
+    m = np.array([-np.sin(phi), np.cos(phi)])
+    af = np.arccos(np.clip(np.abs(dirs @ n), 0, 1)).min()
+    am = np.arccos(np.clip(np.abs(dirs @ m), 0, 1)).min()
+    return af, am
+
+
+def laminate_constants(material, body: Body, fam: Family, kind: np.ndarray) -> LaminateConstants:
+    """a, d, bFT, and per-point bF, bT (MODEL.md eqs. for the parameters).
+
+    bF_k and bT_k divide by the sum of |xi| V over the fibre (matrix) bonds that exist in
+    k's family.  Where that sum is zero (a point with no such bond, e.g. in a corner) the
+    constant is set to 0: there is no bond it would act on, so nothing divides by zero.
+    """
+    Q11, Q22, Q12, Q66 = material.Q()
+    h, delta = body.thickness, fam.horizon
+    a = 0.5 * (Q12 - Q66)
+    d = 2.0 / (np.pi * h * delta**3)
+    bFT = 6.0 * Q66 / (np.pi * h * delta**4)
+    lv = fam.length * fam.volume_fraction * body.volume
+    N = body.n_points
+    SF = np.bincount(fam.owner, weights=np.where(kind == FIBRE, lv, 0.0), minlength=N)
+    ST = np.bincount(fam.owner, weights=np.where(kind == MATRIX, lv, 0.0), minlength=N)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bF = np.where(SF > 0, (Q11 - Q12 - 2 * Q66) / (2 * delta * SF), 0.0)
+        bT = np.where(ST > 0, (Q22 - Q12 - 2 * Q66) / (2 * delta * ST), 0.0)
+    return LaminateConstants(a, d, bFT, bF, bT, delta)
+
+
+def bond_constant(c: LaminateConstants, fam: Family, kind: np.ndarray) -> np.ndarray:
+    """b_kj = bFT + muF bF_k + muT bT_k for every directed bond k->j."""
+    b = np.full(fam.n_bonds, c.bFT)
+    own = fam.owner
+    b += np.where(kind == FIBRE, c.bF[own], 0.0)
+    b += np.where(kind == MATRIX, c.bT[own], 0.0)
+    return b
+
+
+def strain_projector(direction: np.ndarray) -> np.ndarray:
+    """g with s = g . (eps_xx, eps_yy, gamma_xy) for a small uniform strain."""
+    nx, ny = direction[:, 0], direction[:, 1]
+    return np.column_stack([nx * nx, ny * ny, nx * ny])
+
+
+def point_stiffness(
+    fam: Family, weight_d: np.ndarray, bond_energy_coeff: np.ndarray, a: float, dd: float, n_points: int
+) -> np.ndarray:
+    """Effective 3x3 stiffness of each point from its own energy W_k under uniform strain.
+
+    With s = g.eps (g = strain_projector) and Lambda = 1 to first order,
+    theta_k = h_k.eps, h_k = dd sum_j wd g, and W_k = 1/2 eps^T C_k eps with
+    C_k = 2 a h_k h_k^T + 2 delta sum_j (G^b b w |xi|) g g^T.
+    ``bond_energy_coeff`` is delta G^b b w |xi| per bond.
+    """
+    g = strain_projector(fam.direction)
+    h = np.zeros((n_points, 3))
+    for c in range(3):
+        h[:, c] = dd * np.bincount(fam.owner, weights=weight_d * g[:, c], minlength=n_points)
+    C = 2.0 * a * h[:, :, None] * h[:, None, :]
+    for p in range(3):
+        for q in range(p, 3):
+            v = 2.0 * np.bincount(fam.owner, weights=bond_energy_coeff * g[:, p] * g[:, q], minlength=n_points)
+            C[:, p, q] += v
+            if q != p:
+                C[:, q, p] += v
+    return C
+
+
+def ellipse_rule(fx: np.ndarray, fy: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """Bond factor from point factors along x and y (Madenci & Oterkus 2014, eq. 4.31)."""
+    return 1.0 / np.sqrt((direction[:, 0] / fx) ** 2 + (direction[:, 1] / fy) ** 2)
+
+
+def surface_correction(material, body: Body, fam: Family, b: np.ndarray, c: LaminateConstants, phi: float):
+    """Bond factors G^d (dilatation) and G^b (bond stiffness) from this model's own
+    dilatation and strain energy under uniform strains along x and y (MODEL.md, "Surface
+    correction").
+
+    For a uniaxial strain eps0 along x the continuum dilatation is eps0 and the continuum
+    energy density 1/2 Qbar11 eps0^2, of which a*theta^2 = a eps0^2 is carried by the
+    dilatation term once theta is corrected; the bond term must carry the rest,
+    (1/2 Qbar11 - a) eps0^2.  Point factors are continuum / PD of each part; a bond takes
+    the mean of its two points' factors, combined over its direction by the ellipse rule.
+    Deriving the energy factor from the bond-based energy instead is the known bug noted in
+    MODEL.md (right only at nu = 1/4).
+    """
+    N = body.n_points
+    Qb = material.Qbar(phi)
+    w = fam.volume_fraction * body.volume
+    g = strain_projector(fam.direction)
+    dd = c.d * c.horizon
+    eps0 = CORRECTION_STRAIN
+    factors = {}
+    for comp, axis in ((0, "x"), (1, "y")):
+        s = eps0 * g[:, comp]
+        theta = dd * np.bincount(fam.owner, weights=w * s, minlength=N)
+        wbond = c.horizon * np.bincount(fam.owner, weights=b * s * s * fam.length * w, minlength=N)
+        target = (0.5 * Qb[comp, comp] - c.a) * eps0**2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            Dk = np.where(theta > 0, eps0 / theta, 1.0)
+            Sk = np.where(wbond > 0, target / wbond, 1.0)
+        factors["dilatation_" + axis] = Dk
+        factors["energy_" + axis] = Sk
+    i, j = fam.owner, fam.neighbours
+    direction = fam.direction
+    Gd = ellipse_rule(
+        0.5 * (factors["dilatation_x"][i] + factors["dilatation_x"][j]),
+        0.5 * (factors["dilatation_y"][i] + factors["dilatation_y"][j]),
+        direction,
+    )
+    Gb = ellipse_rule(
+        0.5 * (factors["energy_x"][i] + factors["energy_x"][j]),
+        0.5 * (factors["energy_y"][i] + factors["energy_y"][j]),
+        direction,
+    )
+    return Gd, Gb, factors
+
+
+def build_bond_system(
+    material,
+    body: Body,
+    fam: Family,
+    phi: float,
+    tolerance: float,
+    surface_corr: bool = True,
+    horizon_factor: float | None = None,
+) -> BondSystem:
+    """Assemble the flat arrays of the OSB laminate model for a body and its family."""
+    if material.anisotropic and horizon_factor is not None:
+        fibre_bond_check(phi, horizon_factor, tolerance)
+    kind = bond_kinds(fam.direction, phi, tolerance) if material.anisotropic else np.full(fam.n_bonds, ARBITRARY, np.int8)
+    c = laminate_constants(material, body, fam, kind)
+    b = bond_constant(c, fam, kind)
+    w = fam.volume_fraction * body.volume
+    if surface_corr:
+        Gd, Gb, factors = surface_correction(material, body, fam, b, c, phi)
+    else:
+        Gd = Gb = np.ones(fam.n_bonds)
+        factors = {}
+    b_rev = b[fam.reverse()]
+    kb = 2.0 * c.horizon * Gb * (b + b_rev) * w
+    crit = material.critical_stretch()
+    s_t = np.array([crit["matrix"][0], crit["fibre"][0], np.inf])
+    s_c = np.array([crit["matrix"][1], crit["fibre"][1], np.inf])
+    fail_class = np.where(kind == FIBRE, FAIL_FIBRE, FAIL_MATRIX).astype(np.int8)
+    # bonds touching a fictitious layer never break: the layers stand for the grips or
+    # fixture, and failing there would be an artefact of the boundary condition
+    boundary = (body.region[fam.owner] != MATERIAL) | (body.region[fam.neighbours] != MATERIAL)
+    fail_class[boundary] = FAIL_NEVER
+    system = BondSystem(
+        x=body.x,
+        offsets=fam.offsets,
+        neighbours=fam.neighbours,
+        weight=w,
+        wd=Gd * w,
+        kb=kb,
+        kind=kind,
+        fail_class=fail_class,
+        intact=np.ones(fam.n_bonds, dtype=np.uint8),
+        s_tension=s_t,
+        s_compression=s_c,
+        A=2.0 * c.horizon * c.a * c.d,
+        dd=c.d * c.horizon,
+        constants=c,
+        point_factors=factors,
+    )
+    system.bond_energy_coeff = c.horizon * Gb * b * w * fam.length  # for point_stiffness
+    return system
+
+
+def effective_stiffness(system: BondSystem, fam: Family) -> np.ndarray:
+    """(N, 3, 3) effective stiffness of every point of an assembled system, MPa."""
+    return point_stiffness(fam, system.wd, system.bond_energy_coeff, system.constants.a, system.dd, system.n_points)
+
+
+def fictitious_density(system: BondSystem, extra: float = 0.0) -> np.ndarray:
+    """ADR fictitious density per point, lambda_ii >= 1/4 dt^2 sum_j |K_ij| (Kilic &
+    Madenci 2010, eq. 21), with dt = 1, from a Gershgorin bound of the linearised
+    stiffness built from absolute values, so it stays positive even where a bond
+    stiffness (bFT + bT) is negative.
+
+    Bond term: row sum of |kb/|xi| e e^T| <= (1 + sqrt2)/2 |kb|/|xi|, counted twice for
+    the diagonal.  Dilatation term: |A wd/|xi|| times the 1-norm of d(theta_k + theta_j)/du,
+    at most 2 sqrt2 (SB_k + SB_j) with SB_k = dd sum |wd|/|xi|.  ``extra`` adds a
+    per-point stiffness (contact), N/mm^3 per mm.
+    """
+    own, nb = np.repeat(np.arange(system.n_points), np.diff(system.offsets)), system.neighbours
+    xi = system.x[nb] - system.x[own]
+    L0 = np.hypot(xi[:, 0], xi[:, 1])
+    N = system.n_points
+    SB = system.dd * np.bincount(own, weights=np.abs(system.wd) / L0, minlength=N)
+    bond = (1.0 + np.sqrt(2.0)) * np.bincount(own, weights=np.abs(system.kb) / L0, minlength=N)
+    dil = 2.0 * np.sqrt(2.0) * np.bincount(
+        own, weights=np.abs(system.A * system.wd) / L0 * (SB[own] + SB[nb]), minlength=N
+    )
+    return 0.25 * (bond + dil + extra)
+
+
+# --------------------------------------------------------------------------- kernels
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def dilatation_kernel(x, u, offsets, neighbours, wd, fail_class, s_t, s_c, intact, dd, check_failure, theta, n_broken):
+    """theta_k = d delta sum_j G^d s_kj Lambda_kj w_kj (MODEL.md "Dilatation"), breaking
+    first every intact bond whose stretch passes its critical value (MODEL.md "Failure":
+    s > s_t or s < -s_c of its class).  Bond k->j and j->i see the same stretch, so both
+    ends break together without any shared write."""
+    n = len(offsets) - 1
+    for k in prange(n):
+        xk0 = x[k, 0]
+        xk1 = x[k, 1]
+        uk0 = u[k, 0]
+        uk1 = u[k, 1]
+        acc = 0.0
+        broke = 0
+        for b in range(offsets[k], offsets[k + 1]):
+            if intact[b] == 0:
+                continue
+            j = neighbours[b]
+            e0 = x[j, 0] - xk0
+            e1 = x[j, 1] - xk1
+            y0 = e0 + u[j, 0] - uk0
+            y1 = e1 + u[j, 1] - uk1
+            L0 = np.sqrt(e0 * e0 + e1 * e1)
+            L = np.sqrt(y0 * y0 + y1 * y1)
+            s = (L - L0) / L0
+            if check_failure:
+                fc = fail_class[b]
+                if s > s_t[fc] or s < -s_c[fc]:
+                    intact[b] = 0
+                    broke += 1
+                    continue
+            lam = (y0 * e0 + y1 * e1) / (L * L0)
+            acc += wd[b] * s * lam
+        theta[k] = dd * acc
+        n_broken[k] += broke
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def force_kernel(x, u, offsets, neighbours, wd, kb, intact, theta, A, force):
+    """Internal force density of every point, N/mm^3 (MODEL.md "Force density" and
+    "Equation of motion"): sum_j (t_kj - t_jk) V_j =
+    sum_j [A G^d Lambda/|xi| (theta_k + theta_j) + 2 delta G^b (b_kj + b_jk) s] w y/|y|,
+    with A = 2 delta a d; kb holds the bracketed bond term times w."""
+    n = len(offsets) - 1
+    for k in prange(n):
+        xk0 = x[k, 0]
+        xk1 = x[k, 1]
+        uk0 = u[k, 0]
+        uk1 = u[k, 1]
+        thk = theta[k]
+        f0 = 0.0
+        f1 = 0.0
+        for b in range(offsets[k], offsets[k + 1]):
+            if intact[b] == 0:
+                continue
+            j = neighbours[b]
+            e0 = x[j, 0] - xk0
+            e1 = x[j, 1] - xk1
+            y0 = e0 + u[j, 0] - uk0
+            y1 = e1 + u[j, 1] - uk1
+            L0 = np.sqrt(e0 * e0 + e1 * e1)
+            L = np.sqrt(y0 * y0 + y1 * y1)
+            s = (L - L0) / L0
+            lam = (y0 * e0 + y1 * e1) / (L * L0)
+            t = A * wd[b] * lam / L0 * (thk + theta[j]) + kb[b] * s
+            f0 += t * y0 / L
+            f1 += t * y1 / L
+        force[k, 0] = f0
+        force[k, 1] = f1
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def damage_kernel(offsets, weight, intact, damage):
+    """phi_k = 1 - sum(intact w) / sum(w) (MODEL.md "Failure", damage of a point)."""
+    n = len(offsets) - 1
+    for k in prange(n):
+        tot = 0.0
+        ok = 0.0
+        for b in range(offsets[k], offsets[k + 1]):
+            tot += weight[b]
+            if intact[b]:
+                ok += weight[b]
+        damage[k] = 1.0 - ok / tot if tot > 0 else 0.0
+
+
+class InternalForce:
+    """Callable evaluating the internal force density of a BondSystem for displacements u.
+
+    Holds the work arrays so the step loop allocates nothing."""
+
+    def __init__(self, system: BondSystem, failure: bool = True):
+        self.s = system
+        self.failure = failure
+        self.theta = np.zeros(system.n_points)
+        self.n_broken = np.zeros(system.n_points, dtype=np.int64)
+
+    def __call__(self, u: np.ndarray, out: np.ndarray) -> None:
+        s = self.s
+        dilatation_kernel(
+            s.x, u, s.offsets, s.neighbours, s.wd, s.fail_class, s.s_tension, s.s_compression,
+            s.intact, s.dd, self.failure, self.theta, self.n_broken,
+        )
+        force_kernel(s.x, u, s.offsets, s.neighbours, s.wd, s.kb, s.intact, self.theta, s.A, out)
+
+    def broken_bonds(self) -> int:
+        """Directed bonds broken so far (each bond counted at both ends)."""
+        return int(self.n_broken.sum())
+
+    def damage(self) -> np.ndarray:
+        out = np.empty(self.s.n_points)
+        damage_kernel(self.s.offsets, self.s.weight, self.s.intact, out)
+        return out

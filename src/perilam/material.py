@@ -1,0 +1,99 @@
+"""Materials: the UD lamina (T300/epoxy by default) and an isotropic reference.
+
+Units throughout perilam: mm, N, MPa (= N/mm^2), s; mass in tonnes, density in t/mm^3.
+
+Both materials expose the plane-stress stiffness of the lamina in its principal axes
+(Q11, Q22, Q12, Q66) and the rotated stiffness Qbar(phi) of classical laminate theory,
+where ``phi`` is the angle of the fibre (1-) axis measured counter-clockwise from the
+global +x axis.  The scenarios convert their own fibre-angle conventions to ``phi``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Lamina:
+    """Unidirectional lamina, plane stress (MODEL.md, "OSB-PD laminate theory").
+
+    Defaults are T300/epoxy of the reference study (Table 1), moduli and strengths in MPa.
+    """
+
+    E1: float = 133_000.0
+    E2: float = 8_000.0
+    G12: float = 3_700.0
+    nu12: float = 0.33
+    Xt: float = 1_900.0
+    Xc: float = 1_300.0
+    Yt: float = 41.0
+    Yc: float = 170.0
+    S: float = 81.0
+    density: float = 1.6e-9  # t/mm^3 (1600 kg/m^3), used by the explicit solver only
+
+    anisotropic = True
+
+    @property
+    def nu21(self) -> float:
+        return self.nu12 * self.E2 / self.E1
+
+    def Q(self) -> tuple[float, float, float, float]:
+        """(Q11, Q22, Q12, Q66) in MPa: D = 1 - nu12*nu21, Q11 = E1/D, ..."""
+        D = 1.0 - self.nu12 * self.nu21
+        return self.E1 / D, self.E2 / D, self.nu12 * self.E2 / D, self.G12
+
+    def critical_stretch(self) -> dict[str, tuple[float, float]]:
+        """(tension, compression) critical stretch per failure class (MODEL.md, Failure).
+
+        fibre bonds: Xt/E1, Xc/E1; matrix and arbitrary bonds: Yt/E2, Yc/E2.
+        """
+        return {
+            "fibre": (self.Xt / self.E1, self.Xc / self.E1),
+            "matrix": (self.Yt / self.E2, self.Yc / self.E2),
+        }
+
+    def Qbar(self, phi: float) -> np.ndarray:
+        return rotated_stiffness(*self.Q(), phi)
+
+
+@dataclass(frozen=True)
+class Isotropic:
+    """Isotropic plane-stress material: the limit case bF = bT = 0 of the laminate model.
+
+    ``critical_stretch`` breaks bonds in tension only (compression never breaks them).
+    """
+
+    E: float = 70_000.0
+    nu: float = 0.25
+    critical_stretch_tension: float = 1.0e-2
+    density: float = 2.7e-9
+
+    anisotropic = False
+
+    def Q(self) -> tuple[float, float, float, float]:
+        Q11 = self.E / (1.0 - self.nu**2)
+        return Q11, Q11, self.nu * Q11, self.E / (2.0 * (1.0 + self.nu))
+
+    def critical_stretch(self) -> dict[str, tuple[float, float]]:
+        s = self.critical_stretch_tension
+        return {"fibre": (s, np.inf), "matrix": (s, np.inf)}
+
+    def Qbar(self, phi: float) -> np.ndarray:
+        return rotated_stiffness(*self.Q(), phi)
+
+
+def rotated_stiffness(Q11: float, Q22: float, Q12: float, Q66: float, phi: float) -> np.ndarray:
+    """Qbar(phi), 3x3 in Voigt order (xx, yy, gamma_xy), fibre axis at angle phi from +x.
+
+    Classical laminate theory (e.g. Jones, Mechanics of Composite Materials, eq. 2.85).
+    """
+    c, s = np.cos(phi), np.sin(phi)
+    c2, s2, cs = c * c, s * s, c * s
+    Qb11 = Q11 * c2 * c2 + 2 * (Q12 + 2 * Q66) * s2 * c2 + Q22 * s2 * s2
+    Qb22 = Q11 * s2 * s2 + 2 * (Q12 + 2 * Q66) * s2 * c2 + Q22 * c2 * c2
+    Qb12 = (Q11 + Q22 - 4 * Q66) * s2 * c2 + Q12 * (s2 * s2 + c2 * c2)
+    Qb66 = (Q11 + Q22 - 2 * Q12 - 2 * Q66) * s2 * c2 + Q66 * (s2 * s2 + c2 * c2)
+    Qb16 = (Q11 - Q12 - 2 * Q66) * s * c * c2 + (Q12 - Q22 + 2 * Q66) * s2 * s * c
+    Qb26 = (Q11 - Q12 - 2 * Q66) * s2 * s * c + (Q12 - Q22 + 2 * Q66) * s * c * c2
+    return np.array([[Qb11, Qb12, Qb16], [Qb12, Qb22, Qb26], [Qb16, Qb26, Qb66]])

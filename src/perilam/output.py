@@ -1,0 +1,142 @@
+"""Results on disk: summary.json, fields.npz, history.csv, VTU for ParaView.
+
+Every file is written atomically (temp file in the same folder + os.replace), so an
+interrupted run never leaves a truncated summary, field or history file.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+
+@contextmanager
+def atomic_path(path: str | Path, suffix: str = ""):
+    """Yield a temp path beside ``path``; on success rename it onto ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp" + suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_text(path, text: str) -> None:
+    with atomic_path(path) as tmp:
+        with open(tmp, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+
+
+def _jsonable(v):
+    if isinstance(v, (np.floating,)):
+        return float(v)
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, float) and not np.isfinite(v):
+        return None
+    return v
+
+
+def write_json(path, data: dict) -> None:
+    clean = json.loads(json.dumps(data, default=_jsonable, allow_nan=True).replace("NaN", "null"))
+    write_text(path, json.dumps(clean, indent=2, sort_keys=False) + "\n")
+
+
+def write_npz(path, **arrays) -> None:
+    with atomic_path(path, ".npz") as tmp:
+        np.savez(tmp, **arrays)
+
+
+def write_csv(path, columns: dict[str, np.ndarray]) -> None:
+    names = list(columns)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(names)
+    n = len(next(iter(columns.values()))) if columns else 0
+    cols = [np.asarray(columns[k]) for k in names]
+    for i in range(n):
+        w.writerow([_fmt(c[i]) for c in cols])
+    write_text(path, buf.getvalue())
+
+
+def _fmt(v):
+    if isinstance(v, (np.integer, int)):
+        return str(int(v))
+    v = float(v)
+    if not np.isfinite(v):
+        return ""
+    if v == int(v) and abs(v) < 1e15:
+        return str(int(v))
+    return f"{v:.10g}"
+
+
+def write_vtu(path, x: np.ndarray, point_data: dict[str, np.ndarray]) -> None:
+    """Material points as VTK vertices; displacement as a 3-vector so ParaView's
+    "Warp By Vector" shows the deformed body."""
+    import meshio
+
+    pts = np.column_stack([x[:, 0], x[:, 1], np.zeros(len(x))])
+    cells = [("vertex", np.arange(len(x), dtype=np.int64).reshape(-1, 1))]
+    data = {}
+    for k, v in point_data.items():
+        v = np.asarray(v, dtype=np.float64)
+        if v.ndim == 2 and v.shape[1] == 2:
+            v = np.column_stack([v, np.zeros(len(v))])
+        data[k] = v
+    mesh = meshio.Mesh(pts, cells, point_data=data)
+    with atomic_path(path, ".vtu") as tmp:
+        meshio.write(tmp, mesh, file_format="vtu")
+
+
+def write_pvd(path, frames: list[tuple[float, str]]) -> None:
+    """ParaView collection of a VTU series (time value, file name)."""
+    rows = "\n".join(f'    <DataSet timestep="{t:.6g}" group="" part="0" file="{f}"/>' for t, f in frames)
+    write_text(
+        path,
+        '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
+        + rows
+        + "\n  </Collection>\n</VTKFile>\n",
+    )
+
+
+def point_fields(body, u: np.ndarray, damage: np.ndarray) -> dict[str, np.ndarray]:
+    """fields.npz content: reference x, y (mm), ux, uy (mm), damage, material points only."""
+    m = body.is_material
+    return {
+        "x": body.x[m, 0].copy(),
+        "y": body.x[m, 1].copy(),
+        "ux": u[m, 0].copy(),
+        "uy": u[m, 1].copy(),
+        "damage": damage[m].copy(),
+    }
+
+
+def write_fields(out: Path, fields: dict[str, np.ndarray], vtu: bool = True, name: str = "fields") -> None:
+    write_npz(out / f"{name}.npz", **fields)
+    if vtu:
+        x = np.column_stack([fields["x"], fields["y"]])
+        write_vtu(
+            out / f"{name}.vtu",
+            x,
+            {
+                "displacement": np.column_stack([fields["ux"], fields["uy"]]),
+                "ux": fields["ux"],
+                "uy": fields["uy"],
+                "damage": fields["damage"],
+            },
+        )

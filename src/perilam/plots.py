@@ -1,0 +1,84 @@
+"""Figures for papers: displacement and damage maps, force curves, sweep plots (PNG).
+
+Fully damaged points (damage >= ``hide_above``) can be hidden, as users of other PD codes
+ask for; axes are in mm, forces in N.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .output import atomic_path  # noqa: E402
+
+
+def _save(fig, path: Path) -> None:
+    with atomic_path(path, ".png") as tmp:
+        fig.savefig(tmp, dpi=150, bbox_inches="tight", format="png")
+    plt.close(fig)
+
+
+def _marker_size(fig, ax, x, y, dx):
+    """Scatter marker size (points^2) that makes each point cover about one cell."""
+    fig.canvas.draw()
+    bbox = ax.get_window_extent()
+    span = max(np.ptp(x), np.ptp(y), dx) + dx
+    px_per_mm = min(bbox.width, bbox.height) / span
+    size_pt = dx * px_per_mm * 72.0 / fig.dpi
+    return max(size_pt**2, 0.05)
+
+
+def field_map(path, x, y, value, title, label, dx, cmap="viridis", vmin=None, vmax=None, deformed=None, xlim=None, ylim=None):
+    fig, ax = plt.subplots(figsize=(5.5, 5.5 * max(np.ptp(y), 1e-9) / max(np.ptp(x), 1e-9) * 0.9 + 0.6) if xlim is None else (6.5, 5.0))
+    px, py = (x, y) if deformed is None else deformed
+    ax.set_aspect("equal")
+    if xlim is not None:
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*ylim)
+        sel = (px >= xlim[0] - dx) & (px <= xlim[1] + dx) & (py >= ylim[0] - dx) & (py <= ylim[1] + dx)
+        px, py, value = px[sel], py[sel], value[sel]
+    else:
+        ax.set_xlim(np.min(px) - dx, np.max(px) + dx)
+        ax.set_ylim(np.min(py) - dx, np.max(py) + dx)
+    s = _marker_size(fig, ax, px if xlim is None else np.array(xlim), py if ylim is None else np.array(ylim), dx)
+    sc = ax.scatter(px, py, c=value, s=s, marker="s", linewidths=0, cmap=cmap, vmin=vmin, vmax=vmax)
+    fig.colorbar(sc, ax=ax, label=label, shrink=0.8)
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_title(title)
+    _save(fig, Path(path))
+
+
+def line_plot(path, xs, ys, xlabel, ylabel, title, labels=None, markers=False):
+    fig, ax = plt.subplots(figsize=(6, 4))
+    if not isinstance(ys, (list, tuple)):
+        ys = [ys]
+    for k, yv in enumerate(ys):
+        ax.plot(xs, yv, "-o" if markers else "-", ms=4, lw=1.2, label=None if labels is None else labels[k])
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    if labels is not None:
+        ax.legend()
+    _save(fig, Path(path))
+
+
+def tension_figures(out: Path, fields: dict, history: dict, dx: float, fiber_angle: float) -> list[Path]:
+    x, y = fields["x"], fields["y"]
+    names = []
+    for key, lab in (("ux", "u_x (mm)"), ("uy", "u_y (mm)")):
+        p = out / f"{key}.png"
+        field_map(p, x, y, fields[key], f"{lab[:3]} at fibre angle {fiber_angle:g} deg", lab, dx, cmap="jet")
+        names.append(p)
+    p = out / "damage.png"
+    field_map(p, x, y, fields["damage"], f"damage, fibre angle {fiber_angle:g} deg", "damage index", dx, cmap="inferno_r", vmin=0, vmax=1)
+    names.append(p)
+    p = out / "force_displacement.png"
+    line_plot(p, history["grip_displacement_mm"], history["reaction_force_N"], "grip displacement (mm)", "reaction force (N)", "force - displacement")
+    names.append(p)
+    return names

@@ -1,0 +1,1 @@
+"""Scenarios of the reference study: open-hole tension and orthogonal cutting."""

@@ -1,0 +1,96 @@
+"""Adaptive dynamic relaxation (Kilic & Madenci 2010; MODEL.md "Adaptive dynamic
+relaxation").
+
+Quasi-static equilibrium by damped pseudo-dynamics with dt = 1 and the fictitious
+diagonal density lambda_ii (``laminate.fictitious_density``):
+
+    local stiffness  k_i^n = -(F_i^n - F_i^{n-1}) / (lambda_ii dt v_i^{n-1/2})   (skip v = 0)
+    damping          c^n   = 2 sqrt( (U^T k U) / (U^T U) ),   0 where the radicand <= 0
+    first step       v^{1/2}   = dt F^0 / (2 lambda)
+    then             v^{n+1/2} = ((2 - c^n dt) v^{n-1/2} + 2 dt F^n / lambda) / (2 + c^n dt)
+                     U^{n+1}   = U^n + dt v^{n+1/2}
+
+F is the total (internal + external) force density; only free degrees of freedom move.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from ..laminate import ConfigurationError
+from .state import SolverState
+
+
+@njit(parallel=True, fastmath=False, cache=True)
+def adr_damping(u, v, force, force_prev, lam, free):
+    """Return (U^T k U, U^T U, |F_free|^2, |F_fixed|^2) over the degrees of freedom."""
+    n = u.shape[0]
+    num = 0.0
+    den = 0.0
+    rfree = 0.0
+    rfix = 0.0
+    for i in prange(n):
+        for c in range(2):
+            f = force[i, c]
+            if free[i, c]:
+                rfree += f * f
+                vi = v[i, c]
+                if vi != 0.0:
+                    k = -(f - force_prev[i, c]) / (lam[i] * vi)
+                    num += u[i, c] * k * u[i, c]
+                den += u[i, c] * u[i, c]
+            else:
+                rfix += f * f
+    return num, den, rfree, rfix
+
+
+@njit(parallel=True, cache=True)
+def adr_update(u, v, force, force_prev, lam, free, c, first):
+    """Velocity and displacement update of the free degrees of freedom (dt = 1)."""
+    n = u.shape[0]
+    for i in prange(n):
+        for d in range(2):
+            if free[i, d]:
+                if first:
+                    vn = force[i, d] / (2.0 * lam[i])
+                else:
+                    vn = ((2.0 - c) * v[i, d] + 2.0 * force[i, d] / lam[i]) / (2.0 + c)
+                v[i, d] = vn
+                u[i, d] += vn
+            force_prev[i, d] = force[i, d]
+
+
+@dataclass
+class AdaptiveDynamicRelaxation:
+    """ADR with ``steps`` pseudo-time steps of dt = 1."""
+
+    steps: int
+
+    def __post_init__(self):
+        if not isinstance(self.steps, (int, np.integer)) or self.steps <= 0:
+            raise ConfigurationError("steps", f"must be an integer > 0, got {self.steps!r}")
+        self.force_prev = None
+        self.last_damping = 0.0
+        self.residual = np.nan
+
+    name = "adr"
+
+    def prepare(self, lam: np.ndarray, state: SolverState) -> None:
+        self.lam = np.ascontiguousarray(lam)
+        self.force_prev = state.force.copy()
+
+    def step(self, state: SolverState, free: np.ndarray) -> None:
+        """Advance one step given state.force = F^n at state.u = U^n."""
+        num, den, rfree, rfix = adr_damping(state.u, state.v, state.force, self.force_prev, self.lam, free)
+        c = 2.0 * np.sqrt(num / den) if (den > 0 and num > 0) else 0.0
+        c = min(c, 1.999)  # keep (2 - c) > 0: c is bounded by 2 for a stable lambda
+        adr_update(state.u, state.v, state.force, self.force_prev, self.lam, free, c, state.step == 0)
+        self.last_damping = c
+        # residual: out-of-balance force on the free dofs relative to the force carried by
+        # the prescribed dofs (reactions, contact): dimensionless
+        self.residual = np.sqrt(rfree) / max(np.sqrt(rfix), 1e-300)
+
+    def describe(self) -> dict:
+        return {"solver": "adr", "steps": int(self.steps), "dt": 1.0}
