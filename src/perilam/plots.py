@@ -82,3 +82,65 @@ def tension_figures(out: Path, fields: dict, history: dict, dx: float, fiber_ang
     line_plot(p, history["grip_displacement_mm"], history["reaction_force_N"], "grip displacement (mm)", "reaction force (N)", "force - displacement")
     names.append(p)
     return names
+
+
+def cutting_figures(out: Path, res, loading) -> list[Path]:
+    """damage_zoom.png (deformed, near the tool, like the study's Figs. 10 and 13),
+    damage.png (whole workpiece, reference positions), forces.png (force history)."""
+    f, h, case = res.fields, res.history, loading.case
+    dx = loading.body.dx
+    pics = []
+    tip = loading.tool.tip
+    pos = (f["x"] + f["ux"], f["y"] + f["uy"])
+    xl = (tip[0] - 1.2, tip[0] + 1.6)
+    yl = (case.cut_line - 1.2, case.height + 1.6)
+    p = out / "damage_zoom.png"
+    fig, ax = plt.subplots(figsize=(6.5, 5.6))
+    sel = (pos[0] > xl[0] - dx) & (pos[0] < xl[1] + dx) & (pos[1] > yl[0] - dx) & (pos[1] < yl[1] + dx)
+    ax.set_aspect("equal")
+    ax.set_xlim(*xl)
+    ax.set_ylim(*yl)
+    s = _marker_size(fig, ax, np.array(xl), np.array(yl), dx)
+    sc = ax.scatter(pos[0][sel], pos[1][sel], c=f["damage"][sel], s=s, marker="s", linewidths=0, cmap="inferno_r", vmin=0, vmax=1)
+    tp = loading.tool.world_points()
+    ax.scatter(tp[:, 0], tp[:, 1], s=s, marker="s", color="0.55", linewidths=0, label="tool")
+    ax.axhline(case.cut_line, color="tab:blue", lw=0.6, ls="--", label="cut line")
+    fig.colorbar(sc, ax=ax, label="damage index", shrink=0.8)
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_title(f"chip and damage near the tool, fibre angle {case.fiber_angle_deg:g} deg")
+    ax.legend(loc="lower right", fontsize=8)
+    _save(fig, p)
+    pics.append(p)
+    p = out / "damage.png"
+    field_map(p, f["x"], f["y"], f["damage"], f"damage (reference positions), fibre angle {case.fiber_angle_deg:g} deg", "damage index", dx, cmap="inferno_r", vmin=0, vmax=1)
+    pics.append(p)
+    p = out / "forces.png"
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    t = h["tool_travel_mm"]
+    ax.plot(t, h["cutting_force_N"], lw=0.8, label="cutting force $F_c$")
+    ax.plot(t, h["thrust_force_N"], lw=0.8, label="thrust force $F_t$")
+    ax.axvspan(case.steady_from * case.cut_length, case.cut_length, color="0.9", zorder=0, label="steady window")
+    ax.set_xlabel("tool travel (mm)")
+    ax.set_ylabel(f"force (N, for h = {case.thickness:g} mm)")
+    ax.set_title(f"tool forces, fibre angle {case.fiber_angle_deg:g} deg")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    _save(fig, p)
+    pics.append(p)
+    return pics
+
+
+def sweep_figures(out: Path, table: dict) -> list[Path]:
+    """Mean forces and damage depth against fibre angle."""
+    ang = np.asarray(table["fiber_angle_deg"])
+    order = np.argsort(ang)
+    pics = []
+    p = out / "sweep_forces.png"
+    line_plot(p, ang[order], [np.asarray(table["mean_cutting_force_N"])[order], np.asarray(table["mean_thrust_force_N"])[order]],
+              "fibre angle (deg)", "mean force (N)", "mean tool forces vs fibre angle", labels=["$F_c$", "$F_t$"], markers=True)
+    pics.append(p)
+    p = out / "sweep_damage_depth.png"
+    line_plot(p, ang[order], np.asarray(table["damage_depth_mm"])[order], "fibre angle (deg)", "damage depth (mm)", "sub-surface damage depth vs fibre angle", markers=True)
+    pics.append(p)
+    return pics

@@ -72,6 +72,7 @@ class AdaptiveDynamicRelaxation:
         if not isinstance(self.steps, (int, np.integer)) or self.steps <= 0:
             raise ConfigurationError("steps", f"must be an integer > 0, got {self.steps!r}")
         self.force_prev = None
+        self.extra_norm = 0.0  # norm of external loads (contact), set by the loading
         self.last_damping = 0.0
         self.residual = np.nan
 
@@ -88,9 +89,9 @@ class AdaptiveDynamicRelaxation:
         c = min(c, 1.999)  # keep (2 - c) > 0: c is bounded by 2 for a stable lambda
         adr_update(state.u, state.v, state.force, self.force_prev, self.lam, free, c, state.step == 0)
         self.last_damping = c
-        # residual: out-of-balance force on the free dofs relative to the force carried by
-        # the prescribed dofs (reactions, contact): dimensionless
-        self.residual = np.sqrt(rfree) / max(np.sqrt(rfix), 1e-300)
+        # residual: out-of-balance force on the free dofs relative to the loads, i.e. the
+        # force carried by the prescribed dofs (reactions) plus external (contact) loads
+        self.residual = np.sqrt(rfree) / max(np.sqrt(rfix) + self.extra_norm, 1e-300)
 
     def describe(self) -> dict:
         return {"solver": "adr", "steps": int(self.steps), "dt": 1.0}

@@ -1,0 +1,216 @@
+"""A rigid cutting tool and short-range contact forces (Silling & Askari 2005; MODEL.md
+"Contact: short-range forces").
+
+The tool is a wedge with rake angle beta and clearance angle alpha (optionally a rounded
+edge of radius r_e), represented by rigid points laid in layers parallel to its faces at
+spacing dx.  In the tool's own frame the tip is the origin and the tool moves in -x:
+
+    rake face      from the tip along  r = (sin beta, cos beta)   (leans back for beta > 0)
+    clearance face from the tip along  c = (cos alpha, sin alpha)
+    body           the wedge between them, wedge angle 90 - beta - alpha
+
+A tool point j and a workpiece point k closer than r_sh repel each other with
+
+    f_sh = (y_j - y_k)/|y_j - y_k| * min(0, c_sh (|y_j - y_k| / r_sh - 1))      [N/mm^6]
+
+integrated as force density sum_j f_sh V_j on k.  Optional Coulomb friction adds a
+tangential force of at most mu |f_sh| against the relative sliding of k on the tool
+(regularised over a small slip so that the quasi-static iteration stays smooth).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+
+def bond_based_micromodulus(E: float, thickness: float, horizon: float) -> float:
+    """c = 9 E / (pi h delta^3): 2-D plane-stress bond-based micromodulus, N/mm^6."""
+    return 9.0 * E / (np.pi * thickness * horizon**3)
+
+
+@dataclass
+class ToolGeometry:
+    rake_deg: float = 25.0
+    clearance_deg: float = 20.0
+    edge_radius: float = 0.0  # mm
+
+    @property
+    def rake_dir(self):
+        b = np.radians(self.rake_deg)
+        return np.array([np.sin(b), np.cos(b)])
+
+    @property
+    def clearance_dir(self):
+        a = np.radians(self.clearance_deg)
+        return np.array([np.cos(a), np.sin(a)])
+
+    @property
+    def normals(self):
+        """Inward normals of the rake and clearance faces."""
+        r, c = self.rake_dir, self.clearance_dir
+        return np.array([r[1], -r[0]]), np.array([-c[1], c[0]])
+
+    @property
+    def half_wedge(self) -> float:
+        return 0.5 * np.radians(90.0 - self.rake_deg - self.clearance_deg)
+
+    @property
+    def bisector(self):
+        v = self.rake_dir + self.clearance_dir
+        return v / np.linalg.norm(v)
+
+    def eroded_apex(self, e: float):
+        """Apex of the sharp wedge eroded by e (moves along the bisector)."""
+        return self.bisector * e / np.sin(self.half_wedge)
+
+    def distance_outside(self, p: np.ndarray) -> np.ndarray:
+        """Distance from points p (tool frame) to the tool, 0 inside (rounded edge too)."""
+        q = p - self.eroded_apex(self.edge_radius)
+        nr, nc = self.normals
+        r, c = self.rake_dir, self.clearance_dir
+        inside = (q @ nr >= 0) & (q @ nc >= 0)
+        dr = np.linalg.norm(q - np.maximum(q @ r, 0)[:, None] * r, axis=1)
+        dc = np.linalg.norm(q - np.maximum(q @ c, 0)[:, None] * c, axis=1)
+        d = np.where(inside, 0.0, np.minimum(dr, dc))
+        return np.maximum(d - self.edge_radius, 0.0)
+
+    def points(self, dx: float, rake_length: float, clearance_length: float, layers: int = 3) -> np.ndarray:
+        """Rigid tool points in layers offset inward by k dx from the surface, spacing dx
+        along it; each layer is the boundary of the tool eroded by k dx (a convex tool
+        eroded by o has its faces moved in by o and its edge radius max(r_e - o, 0))."""
+        r, c = self.rake_dir, self.clearance_dir
+        nr, nc = self.normals
+        out = []
+        for k in range(layers):
+            o = k * dx
+            rho = max(self.edge_radius - o, 0.0)
+            P = self.eroded_apex(max(self.edge_radius, o))
+            a_r, a_c = P - rho * nr, P - rho * nc  # tangent points (outward normal = -n)
+            Lr = max(rake_length - (a_r @ r), 0.0)
+            Lc = max(clearance_length - (a_c @ c), 0.0)
+            sr = np.arange(0.0, Lr + 1e-12, dx)
+            sc = np.arange(dx if rho == 0 else 0.0, Lc + 1e-12, dx)
+            pts = [a_r + sr[:, None] * r, a_c + sc[:, None] * c]
+            if rho > 0:
+                t0, t1 = np.arctan2(-nr[1], -nr[0]), np.arctan2(-nc[1], -nc[0])
+                if t1 < t0:
+                    t1 += 2 * np.pi
+                if t1 - t0 > np.pi:  # go round the tip the short way
+                    t0, t1 = t1, t0 + 2 * np.pi
+                m = max(int(np.ceil(rho * (t1 - t0) / dx)), 1)
+                t = np.linspace(t0, t1, m + 1)[1:-1]
+                pts.append(P + rho * np.column_stack([np.cos(t), np.sin(t)]))
+            out.append(np.vstack(pts))
+        return np.vstack(out)
+
+
+@dataclass
+class CellGrid:
+    """Tool points binned into square cells of size ``cell`` in the tool frame."""
+
+    origin: np.ndarray
+    cell: float
+    shape: tuple
+    start: np.ndarray  # (ncells+1,) CSR over cells
+    points: np.ndarray  # (M, 2) sorted by cell
+
+    @classmethod
+    def build(cls, pts: np.ndarray, cell: float) -> "CellGrid":
+        origin = pts.min(axis=0) - cell
+        idx = np.floor((pts - origin) / cell).astype(np.int64)
+        shape = tuple(int(v) for v in idx.max(axis=0) + 2)
+        lin = idx[:, 0] * shape[1] + idx[:, 1]
+        order = np.argsort(lin, kind="stable")
+        counts = np.bincount(lin, minlength=shape[0] * shape[1])
+        start = np.zeros(shape[0] * shape[1] + 1, dtype=np.int64)
+        np.cumsum(counts, out=start[1:])
+        return cls(origin, cell, shape, start, np.ascontiguousarray(pts[order]))
+
+
+@njit(parallel=True, cache=True)
+def contact_kernel(x, u, v, active, tip, tool_v, grid_origin, cell, nx, ny, start, tpts, r_sh, c_sh, vol_tool, mu, slip, force, out):
+    """Add short-range tool forces to force density (MODEL.md contact formula) and
+    return the total force on the tool in out[k] per point (N/mm^3, to be summed * V)."""
+    n = x.shape[0]
+    for k in prange(n):
+        out[k, 0] = 0.0
+        out[k, 1] = 0.0
+        if not active[k]:
+            continue
+        # current position in the tool frame
+        p0 = x[k, 0] + u[k, 0] - tip[0]
+        p1 = x[k, 1] + u[k, 1] - tip[1]
+        ci = int(np.floor((p0 - grid_origin[0]) / cell))
+        cj = int(np.floor((p1 - grid_origin[1]) / cell))
+        if ci < 0 or cj < 0 or ci >= nx or cj >= ny:
+            continue
+        f0 = 0.0
+        f1 = 0.0
+        for a in range(max(ci - 1, 0), min(ci + 2, nx)):
+            for b in range(max(cj - 1, 0), min(cj + 2, ny)):
+                c = a * ny + b
+                for m in range(start[c], start[c + 1]):
+                    d0 = tpts[m, 0] - p0
+                    d1 = tpts[m, 1] - p1
+                    dist = np.sqrt(d0 * d0 + d1 * d1)
+                    if dist >= r_sh or dist == 0.0:
+                        continue
+                    fn = c_sh * (dist / r_sh - 1.0) * vol_tool  # < 0: repulsion
+                    e0 = d0 / dist
+                    e1 = d1 / dist
+                    f0 += fn * e0
+                    f1 += fn * e1
+                    if mu > 0.0:
+                        # relative sliding velocity of k on the tool, tangential part
+                        w0 = v[k, 0] - tool_v[0]
+                        w1 = v[k, 1] - tool_v[1]
+                        wn = w0 * e0 + w1 * e1
+                        t0 = w0 - wn * e0
+                        t1 = w1 - wn * e1
+                        tn = np.sqrt(t0 * t0 + t1 * t1)
+                        if tn > 0.0:
+                            scale = mu * abs(fn) / max(tn, slip)
+                            f0 -= scale * t0
+                            f1 -= scale * t1
+        force[k, 0] += f0
+        force[k, 1] += f1
+        out[k, 0] = f0
+        out[k, 1] = f1
+
+
+class ToolContact:
+    """The moving rigid tool: its points, position per step and contact forces."""
+
+    def __init__(self, geometry: ToolGeometry, dx: float, thickness: float, r_sh: float, c_sh: float, rake_length: float, clearance_length: float, mu: float = 0.0, layers: int = 3):
+        self.geometry = geometry
+        self.local = geometry.points(dx, rake_length, clearance_length, layers)
+        self.grid = CellGrid.build(self.local, r_sh)
+        self.r_sh, self.c_sh, self.mu = r_sh, c_sh, mu
+        self.vol = dx * dx * thickness
+        self.slip = 1e-3 * dx
+        self.tip = np.zeros(2)
+        self.velocity = np.zeros(2)
+
+    def max_neighbours(self) -> int:
+        """Most tool points within r_sh of any tool point: a bound for the ADR density."""
+        from scipy.spatial import cKDTree
+
+        t = cKDTree(self.local)
+        return int(max(len(v) for v in t.query_ball_point(self.local, self.r_sh)))
+
+    def stiffness_bound(self) -> float:
+        """Per-point bound of the contact stiffness, N/mm^3 per mm (Gershgorin, x2)."""
+        return 2.0 * (self.max_neighbours() + 1) * self.c_sh * self.vol / self.r_sh * (1.0 + self.mu)
+
+    def apply(self, x, u, v, active, force, scratch) -> np.ndarray:
+        g = self.grid
+        contact_kernel(
+            x, u, v, active, self.tip, self.velocity, g.origin, g.cell, g.shape[0], g.shape[1], g.start, g.points,
+            self.r_sh, self.c_sh, self.vol, self.mu, self.slip, force, scratch,
+        )
+        return scratch
+
+    def world_points(self) -> np.ndarray:
+        return self.local + self.tip

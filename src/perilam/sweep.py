@@ -1,0 +1,125 @@
+"""Fibre-angle sweeps on Dask: one run per angle in DIR/angle_XXX/, ``sweep.csv`` and
+plots of the mean forces and damage depth against fibre angle.
+
+Runs go to a local cluster by default (``workers`` processes) or to an existing
+scheduler (``scheduler="tcp://HOST:PORT"``).  Each finished angle is written by its
+worker as it finishes, and the table is rewritten after every angle, so nothing finished
+is lost: a task whose worker dies is run again by Dask (``retries``), and a re-run of the
+sweep skips the angles whose folder already holds a completed summary.json.
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from . import output
+
+COLUMNS = ["fiber_angle_deg", "mean_cutting_force_N", "mean_thrust_force_N", "damage_depth_mm", "tool_travel_mm", "broken_bonds", "n_points", "wall_time_s", "dir"]
+
+
+def angle_dir(out: Path, angle: float) -> Path:
+    name = f"angle_{int(round(angle)):03d}" if float(angle).is_integer() else f"angle_{angle:g}"
+    return Path(out) / name
+
+
+def _done(folder: Path, cfg_dump: dict) -> dict | None:
+    """The summary of a completed run of the same config in ``folder``, else None."""
+    f = folder / "summary.json"
+    if not f.exists():
+        return None
+    try:
+        s = json.loads(f.read_text())
+    except (OSError, ValueError):
+        return None
+    same = json.loads(json.dumps(s.get("inputs", {}))) == json.loads(json.dumps(cfg_dump))
+    return s if s.get("completed") and same else None
+
+
+def run_angle(cfg_dump: dict, folder: str) -> dict:
+    """Dask task: run one config into ``folder`` (resuming a checkpoint left there)."""
+    from . import checkpoint, config, job
+
+    cfg = config.parse(cfg_dump)
+    folder = Path(folder)
+    prev = _done(folder, cfg.model_dump())
+    if prev is not None:
+        return prev
+    sim = job.build(cfg)
+    ck = folder / checkpoint.NAME
+    if ck.exists():
+        try:
+            checkpoint.load(sim, ck)
+        except Exception:  # a checkpoint of another config: start afresh
+            sim = job.build(cfg)
+    res = job.run(cfg, folder, progress=False, sim=sim)
+    return res.summary
+
+
+def _row(s: dict, folder: Path) -> dict:
+    return {
+        "fiber_angle_deg": s["fiber_angle_deg"],
+        "mean_cutting_force_N": s.get("mean_cutting_force_N"),
+        "mean_thrust_force_N": s.get("mean_thrust_force_N"),
+        "damage_depth_mm": s.get("damage_depth_mm"),
+        "tool_travel_mm": s.get("tool_travel_mm"),
+        "broken_bonds": s.get("broken_bonds"),
+        "n_points": s.get("n_points"),
+        "wall_time_s": s.get("wall_time_s"),
+        "dir": folder.name,
+    }
+
+
+def write_table(out: Path, rows: dict) -> dict:
+    ordered = [rows[a] for a in sorted(rows)]
+    table = {c: [r[c] for r in ordered] for c in COLUMNS}
+    num = {c: np.array([np.nan if v is None else v for v in table[c]], dtype=float) if c != "dir" else np.array(table[c]) for c in COLUMNS}
+    output.write_csv(out / "sweep.csv", num)
+    return table
+
+
+def run_sweep(cfgs, out, workers: int = 2, threads_per_worker: int | None = None, scheduler: str | None = None, retries: int = 3, plots: bool = True) -> dict:
+    """Run configs (one per angle) on Dask; returns the sweep table as a dict of lists."""
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows, todo = {}, []
+    for cfg in cfgs:
+        folder = angle_dir(out, cfg.fiber_angle_deg)
+        prev = _done(folder, cfg.model_dump())
+        if prev is not None:
+            rows[cfg.fiber_angle_deg] = _row(prev, folder)
+        else:
+            todo.append((cfg, folder))
+    if rows:
+        write_table(out, rows)
+    if todo:
+        cluster = None
+        if scheduler:
+            client = Client(scheduler, timeout="30s")
+        else:
+            tpw = threads_per_worker or max((os.cpu_count() or 2) // workers, 1)
+            os.environ["NUMBA_NUM_THREADS"] = str(tpw)  # inherited by the worker processes
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+            client = Client(cluster)
+        try:
+            futs = {client.submit(run_angle, cfg.model_dump(), str(folder), key=f"perilam-{folder.name}-{abs(hash(json.dumps(cfg.model_dump(), sort_keys=True)))}", retries=retries, pure=False): (cfg, folder) for cfg, folder in todo}
+            for fut in as_completed(list(futs)):
+                cfg, folder = futs[fut]
+                s = fut.result()
+                rows[cfg.fiber_angle_deg] = _row(s, folder)
+                write_table(out, rows)
+                print(f"perilam sweep: angle {cfg.fiber_angle_deg:g} deg done -> {folder}", flush=True)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    table = write_table(out, rows)
+    if plots and len(rows) > 0:
+        from .plots import sweep_figures
+
+        sweep_figures(out, table)
+    return table

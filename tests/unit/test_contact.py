@@ -1,0 +1,48 @@
+import numpy as np
+import pytest
+
+from perilam.contact import ToolContact, ToolGeometry
+
+
+@pytest.mark.parametrize("r_e", [0.0, 0.05])
+def test_tool_points_lie_in_the_tool_and_the_surface_layer_on_its_boundary(r_e):
+    g = ToolGeometry(25.0, 20.0, r_e)
+    dx = 0.02
+    pts = g.points(dx, rake_length=0.5, clearance_length=0.3, layers=3)
+    assert np.all(g.distance_outside(pts) < 1e-9)
+    # points just outside the surface (moved along the outward normals) are outside
+    nr, nc = g.normals
+    far_up = np.array([0.0, 0.3]) @ np.eye(2)  # a point left of the rake face
+    assert g.distance_outside(far_up[None, :] - 0.1 * nr)[0] > 0
+    # the surface layer is dense: no gap wider than dx along the faces
+    layer0 = g.points(dx, 0.5, 0.3, layers=1)
+    d = np.sort(np.linalg.norm(layer0[:, None] - layer0[None], axis=2), axis=1)[:, 1]
+    assert d.max() <= dx * 1.0001
+
+
+def test_wedge_angle_and_rake_direction():
+    g = ToolGeometry(25.0, 20.0)
+    assert np.degrees(2 * g.half_wedge) == pytest.approx(45.0)
+    # rake face leans back (towards +x) for a positive rake angle
+    assert g.rake_dir[0] > 0 and g.rake_dir[1] > 0
+
+
+def test_short_range_force_is_a_repulsion_inside_r_sh_only():
+    g = ToolGeometry(25.0, 20.0)
+    tool = ToolContact(g, dx=0.1, thickness=1.0, r_sh=0.1, c_sh=1.0e6, rake_length=1.0, clearance_length=0.5)
+    # three workpiece points: one left of the rake face within r_sh, one beyond, one far
+    nr, _ = g.normals
+    on_face = tool.local[np.abs(tool.local @ nr) < 1e-9]  # the rake-face surface layer
+    surf = on_face[np.argmin(np.abs(on_face[:, 1] - 0.5))]
+    x = np.array([surf - 0.05 * nr, surf - 0.15 * nr, [-5.0, -5.0]])
+    u = np.zeros_like(x)
+    force = np.zeros_like(x)
+    scratch = np.zeros_like(x)
+    tool.apply(x, u, np.zeros_like(x), np.ones(3, bool), force, scratch)
+    assert force[0] @ (-nr) > 0  # pushed out of the tool
+    assert np.allclose(force[1:], 0.0)
+    # the magnitude follows c_sh (1 - d/r_sh) V for each tool point in range
+    d = np.linalg.norm(tool.local - x[0], axis=1)
+    inr = d < 0.1
+    expect = ((tool.local[inr] - x[0]) / d[inr, None] * (1.0e6 * (d[inr] / 0.1 - 1.0) * 0.01)[:, None]).sum(axis=0)
+    np.testing.assert_allclose(force[0], expect, rtol=1e-12)
