@@ -117,7 +117,7 @@ class CuttingLoading:
         self.sim.solver.extra_norm = float(np.sqrt((f * f).sum()))
 
     def record(self, n, state, internal, solver) -> None:
-        f_tool = -self.scratch[self.active].sum(axis=0) * self.V  # force on the tool, N
+        f_tool = -self.scratch.sum(axis=0) * self.V  # force on the tool, N (scratch is 0 off contact)
         react = -state.force[self.fixed].sum(axis=0) * self.V  # force the fixture exerts
         self.history.set(
             n,
@@ -169,6 +169,14 @@ class CuttingLoading:
             win &= hist["relaxed"] > 0
         return win
 
+    @staticmethod
+    def imbalance(hist, win) -> float | None:
+        if not win.any():
+            return None
+        F = np.array([hist["cutting_force_N"][win].mean(), hist["thrust_force_N"][win].mean()])
+        R = np.array([hist["reaction_x_N"][win].mean(), hist["reaction_y_N"][win].mean()])
+        return float(np.linalg.norm(F - R) / max(np.linalg.norm(F), 1e-300))
+
     def damage_depth(self, fields, travel: float) -> float:
         """Depth below the machined surface y = H - depth of the deepest point with damage
         >= threshold, among points under the tool path (reference x in [W - travel, W])."""
@@ -197,6 +205,10 @@ class CuttingLoading:
             "std_cutting_force_N": float(np.std(hist["cutting_force_N"][win])) if win.any() else None,
             "mean_reaction_x_N": mean("reaction_x_N"),
             "mean_reaction_y_N": mean("reaction_y_N"),
+            # |mean tool force - mean fixture reaction| / |mean tool force| over the window:
+            # 0 in equilibrium; the study's substeps = 1 leaves part of the load to the ADR
+            # pseudo-dynamics (docs/cutting.md)
+            "equilibrium_imbalance": self.imbalance(hist, win),
             "steady_window_mm": [self.case.steady_from * self.case.cut_length, self.case.cut_length],
             "damage_depth_mm": self.damage_depth(fields, travel),
             "damage_threshold": self.case.damage_threshold,

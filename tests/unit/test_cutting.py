@@ -1,0 +1,56 @@
+import numpy as np
+import pytest
+
+from perilam.body import FIXED, MATERIAL
+from perilam.family import FIBRE
+from perilam.scenarios.cutting import CuttingCase, build_cutting, cutting_phi
+
+
+def small_case(**kw):
+    base = dict(width=1.0, height=1.0, n=25, depth=0.2, cut_length=0.3, steps=30)
+    base.update(kw)
+    return CuttingCase(**base)
+
+
+def test_fibre_angle_convention_of_the_machining_literature():
+    # t = 45: fibres rise ahead of the tool (tool moves -x), direction (-cos t, sin t)
+    for t in (0.0, 30.0, 45.0, 90.0, 135.0):
+        phi = cutting_phi(t)
+        np.testing.assert_allclose([np.cos(phi), np.sin(phi)], [-np.cos(np.radians(t)), np.sin(np.radians(t))], atol=1e-12)
+    sim = build_cutting(small_case(fiber_angle_deg=45.0))
+    d = sim.family.direction[sim.system.kind == FIBRE]
+    # all fibre bonds lie along +/-(-1, 1)/sqrt 2
+    np.testing.assert_allclose(np.abs(d @ np.array([-1, 1]) / np.sqrt(2)), 1.0, atol=1e-9)
+
+
+def test_frame_layers_and_start_of_the_tool():
+    case = small_case()
+    sim = build_cutting(case)
+    b = sim.body
+    fixed = b.region == FIXED
+    assert np.all((b.x[fixed, 0] < 0) | (b.x[fixed, 1] < 0))  # left and bottom layers only
+    mat = b.region == MATERIAL
+    assert b.x[mat, 0].max() < case.width and b.x[mat, 1].max() < case.height
+    np.testing.assert_allclose(sim.loading.start_tip, [case.width, case.height - case.depth])
+    # material above the cut line next to the tool's start is left out, nothing below it
+    above = mat & (b.x[:, 1] > case.height - case.depth)
+    d = sim.loading.tool.geometry.distance_outside(b.x[above] - sim.loading.start_tip)
+    assert np.all(d >= sim.loading.tool.r_sh - 1e-12)
+    assert np.count_nonzero(mat) >= case.n * case.n - 2 * case.n  # only a sliver is removed
+
+
+def test_tool_moves_in_equal_increments_and_holds_for_substeps():
+    sim = build_cutting(small_case(steps=40, substeps=4))
+    L = sim.loading
+    travel = np.array([L.travel_at(n) for n in range(40)])
+    assert travel[-1] == pytest.approx(0.3)
+    np.testing.assert_allclose(np.unique(np.round(np.diff(travel), 12)), [0.0, 0.03])
+    assert np.all(travel[0:4] == travel[0])
+
+
+def test_a_short_cut_pushes_the_tool_back_and_keeps_points_out_of_it():
+    sim = build_cutting(small_case(steps=300, cut_length=0.15))
+    sim.run(progress=False)
+    h = sim.loading.history.data
+    assert np.nanmax(h["cutting_force_N"]) > 0  # the workpiece resists the tool's motion
+    assert sim.loading.points_inside_tool(sim.state.u) == 0

@@ -1,0 +1,42 @@
+"""Global equilibrium in quasi-static cutting.
+
+With the tool held for enough solver steps per increment (``substeps``) the ADR iteration
+converges between increments, and then the force the workpiece exerts on the tool must be
+balanced by the reaction of the fixed layers (the body carries no net load): R = F_tool,
+component by component.  The two are computed independently (contact forces summed on the
+tool; internal forces summed on the fixed layers), so the test checks the contact force
+bookkeeping, the fixture reaction and the convergence together.  Tolerance: 5 % of the
+force magnitude (median over the increments whose ADR residual is below 2 %; 10 % for
+any single one): the residual is an L2 measure over points while the imbalance is a net
+sum, so a converged increment still leaves a few per cent where loose chip points carry
+out-of-balance force.  800 steps per increment of 0.2 dx converge this 24 x 24 workpiece.
+"""
+import numpy as np
+
+from perilam.scenarios.cutting import CuttingCase, build_cutting
+
+
+def test_tool_force_is_balanced_by_the_fixture_reaction_when_relaxed():
+    case = CuttingCase(width=0.8, height=0.8, n=24, depth=0.2, cut_length=0.08, steps=9600, substeps=800, fiber_angle_deg=45.0)
+    sim = build_cutting(case)
+    sim.run(progress=False)
+    h = sim.loading.history.data
+    relaxed = (h["relaxed"] > 0) & (h["residual"] < 0.02) & (np.abs(h["cutting_force_N"]) > 1e-3)
+    assert relaxed.sum() >= 5
+    F = np.column_stack([h["cutting_force_N"], h["thrust_force_N"]])[relaxed]
+    R = np.column_stack([h["reaction_x_N"], h["reaction_y_N"]])[relaxed]
+    imbalance = np.linalg.norm(F - R, axis=1) / np.linalg.norm(F, axis=1)
+    assert np.median(imbalance) < 0.05
+    assert imbalance.max() < 0.10
+    assert sim.loading.points_inside_tool(sim.state.u) == 0
+
+
+def test_study_mode_reports_its_imbalance():
+    """The study moves the tool at every step; the summary must say how far the fixture
+    reaction is from the tool force then (not a pass/fail of physics: a report)."""
+    import perilam
+
+    cfg = perilam.CuttingConfig(width=0.8, height=0.8, n=24, cut_length=0.1, steps=300, output={"progress": False, "vtu": False, "plots": False})
+    res = perilam.run(cfg)
+    assert "equilibrium_imbalance" in res.summary
+    assert res.summary["equilibrium_imbalance"] >= 0
