@@ -46,3 +46,23 @@ def test_short_range_force_is_a_repulsion_inside_r_sh_only():
     inr = d < 0.1
     expect = ((tool.local[inr] - x[0]) / d[inr, None] * (1.0e6 * (d[inr] / 0.1 - 1.0) * 0.01)[:, None]).sum(axis=0)
     np.testing.assert_allclose(force[0], expect, rtol=1e-12)
+
+
+def test_coulomb_friction_opposes_sliding_with_mu_times_the_normal_force():
+    g = ToolGeometry(25.0, 20.0)
+    tool = ToolContact(g, dx=0.1, thickness=1.0, r_sh=0.1, c_sh=1.0e6, rake_length=1.0, clearance_length=0.5, mu=0.3, layers=1)
+    # one point 0.04 outside the clearance face, far from the tip
+    c = g.clearance_dir
+    _, nc = g.normals
+    p = 0.35 * c - 0.04 * nc
+    x = p[None, :].copy()
+    u = np.zeros_like(x)
+    f_none, f_slide, s = np.zeros_like(x), np.zeros_like(x), np.zeros_like(x)
+    tool.apply(x, u, np.zeros_like(x), np.ones(1, bool), f_none, s)  # no sliding: no friction
+    v = (5.0 * c)[None, :]  # sliding along the face
+    tool.apply(x, u, v, np.ones(1, bool), f_slide, s)
+    tangential = (f_slide - f_none)[0]
+    normal = f_none[0]
+    assert tangential @ c < 0  # opposes the sliding
+    # mu times the normal force, up to the spread of the few tool points' normals
+    assert np.linalg.norm(tangential) == pytest.approx(0.3 * np.linalg.norm(normal), rel=0.05)
