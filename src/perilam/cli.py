@@ -74,6 +74,9 @@ def _cut_flags(p):
     p.add_argument("--contact-factor", dest="contact_factor", type=float, default=S, help="c_sh/c (default 0.1)")
     p.add_argument("--contact-radius", dest="contact_radius_factor", type=float, default=S, help="r_sh/dx (default 1)")
     p.add_argument("--friction", type=float, default=S, help="Coulomb coefficient (default 0)")
+    p.add_argument("--substeps", type=int, default=S, help="solver steps per tool increment (default 1, the study)")
+    p.add_argument("--width", type=float, default=S, help="workpiece length along x, mm (default 8)")
+    p.add_argument("--height", type=float, default=S, help="workpiece height, mm (default 8)")
     p.add_argument("--vtu-frames", dest="vtu_frames", type=int, default=S, help="frames of the VTU series (default 20)")
 
 
@@ -135,43 +138,93 @@ def parser() -> argparse.ArgumentParser:
 
 
 def _stopper():
+    """Install SIGINT/SIGTERM handlers that ask the step loop to stop after the current
+    step; a second signal aborts at once (KeyboardInterrupt).  Returns (stop, restore):
+    ``stop()`` tells whether a stop was asked, ``restore()`` puts the old handlers back.
+    Off the main thread (a Dask worker) no handler can be set and stop() stays False."""
+    import threading
+
     flag = {"stop": False}
 
     def handler(signum, frame):
         if flag["stop"]:
             raise KeyboardInterrupt
         flag["stop"] = True
-        print("\nperilam: interrupt - finishing this step, saving a resumable checkpoint (Ctrl-C again to abort)", file=sys.stderr)
+        name = "interrupt" if signum == signal.SIGINT else "terminate signal"
+        print(f"\nperilam: {name} - finishing this step, saving a resumable checkpoint (Ctrl-C again to abort)", file=sys.stderr)
 
-    signal.signal(signal.SIGINT, handler)
-    return lambda: flag["stop"]
+    old = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            old[sig] = signal.signal(sig, handler)
+
+    def restore():
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+    return (lambda: flag["stop"]), restore
+
+
+def _check_out(out: Path) -> None:
+    """Refuse an output folder that cannot be written, before any work (nothing created)."""
+    import os
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"out: {out} exists and is not a folder")
+    p = out
+    while not p.exists():
+        if p.parent == p:
+            break
+        p = p.parent
+    if p.exists() and (not p.is_dir() or not os.access(p, os.W_OK | os.X_OK)):
+        raise InputError(f"out: cannot create or write {out} ({p} is not a writable folder)")
 
 
 def _run(cfg, out: Path, progress: bool, sim=None, resume: bool = False) -> int:
+    """Build (unless ``sim`` is given, already restored from a checkpoint), run, write.
+
+    Exit status: 0 done, 3 numerical fault (last good state saved as checkpoint and
+    results), 130 stopped by SIGINT/SIGTERM (resumable checkpoint saved)."""
     from . import checkpoint, job
     from .solvers.state import NumericalFault
 
-    stop = _stopper()
+    out = Path(out)
+    _check_out(out)
+    stop, restore = _stopper()
     try:
-        sim = sim or job.build(cfg)
-    except ValueError as e:  # ConfigurationError from the model
-        raise InputError(str(e)) from None
-    try:
-        res = job.run(cfg, out, progress=progress, stop=stop, sim=sim)
-    except NumericalFault as e:
-        checkpoint.save(sim, Path(out) / checkpoint.NAME)
-        res = job.summarise(cfg, sim)
-        res.summary["fault"] = str(e)
-        job.write_result(cfg, res, Path(out))
-        print(f"perilam: {e}; last good state (step {sim.state.step}) saved in {out}", file=sys.stderr)
-        return EXIT_FAULT
-    s = res.summary
-    if not s["completed"]:
-        checkpoint.save(sim, Path(out) / checkpoint.NAME)
-        print(f"perilam: stopped at step {s['steps']} of {s['steps_requested']}; continue with: perilam resume {out}", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    _report(s, out)
-    return 0
+        if sim is None:
+            try:
+                sim = job.build(cfg)
+            except ValueError as e:  # ConfigurationError from the model
+                raise InputError(str(e)) from None
+        if not resume and out.is_dir():
+            # a fresh run: a checkpoint or summary left by an earlier run in this folder
+            # must not be taken for this one's by a later ``perilam resume``
+            for stale in (checkpoint.NAME, "summary.json"):
+                if (out / stale).exists():
+                    (out / stale).unlink()
+        ck = out / checkpoint.NAME
+        try:
+            res = job.run(cfg, out, progress=progress, stop=stop, sim=sim)
+        except NumericalFault as e:
+            checkpoint.save(sim, ck)
+            res = job.summarise(cfg, sim)
+            res.summary.update(fault=str(e), fault_step=int(e.step), fault_point=int(e.point))
+            job.write_result(cfg, res, out)
+            print(f"perilam: error: {e}; results and checkpoint of that state in {out}", file=sys.stderr)
+            return EXIT_FAULT
+        s = res.summary
+        if not s["completed"]:
+            checkpoint.save(sim, ck)
+            print(f"perilam: stopped after step {s['steps']} of {s['steps_requested']}; continue with: perilam resume {out}", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        if ck.exists():  # also when checkpoint_every = 0 and this run was resumed
+            ck.unlink()
+        _report(s, out)
+        return 0
+    finally:
+        restore()
 
 
 def _report(s: dict, out) -> None:
@@ -189,14 +242,20 @@ def _report(s: dict, out) -> None:
 
 
 def main(argv=None) -> int:
+    """Exit status: 0 done, 2 bad input (one line per field, nothing written), 3
+    numerical fault, 130 interrupted (SIGINT/SIGTERM; resumable unless aborted by a
+    second signal)."""
     ap = parser()
-    ns = ap.parse_args(argv)
+    ns = ap.parse_args(argv)  # bad flags: argparse prints usage and exits with 2
     try:
         return _dispatch(ap, ns)
     except InputError as e:
         for line in e.lines:
             print(f"perilam: error: {line}", file=sys.stderr)
         return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("perilam: aborted; the last periodic checkpoint (if any) is kept: perilam resume DIR", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 def _dispatch(ap, ns) -> int:
@@ -270,19 +329,43 @@ def _preflight(cfg) -> None:
 
 
 def _resume(out: Path, progress: bool) -> int:
+    """Continue the run in ``out`` from its checkpoint (or from the start where the run
+    stopped before its first checkpoint); a finished run is left alone."""
     from . import checkpoint, config, job
 
+    out = Path(out)
     cfile = out / "config.json"
-    if not cfile.exists():
+    if not cfile.is_file():
         raise InputError(f"dir: {out} holds no config.json: not a perilam run folder")
-    cfg = config.parse(json.loads(cfile.read_text()))
+    text = cfile.read_text()
+    try:
+        cfg = config.parse(json.loads(text))
+    except ValueError as e:  # JSONDecodeError and ValidationError are ValueErrors
+        lines = config.format_errors(e) if isinstance(e, ValidationError) else [str(e)]
+        raise InputError([f"dir: {cfile} is not a valid perilam config:"] + lines) from None
     ck = out / checkpoint.NAME
-    sim = job.build(cfg)
+    if (out / "summary.json").exists():
+        try:
+            done = bool(job.read_summary(out).get("completed"))
+        except ValueError:
+            done = False
+        if done:
+            if ck.exists():  # killed after writing the results, before removing it
+                ck.unlink()
+            print(f"perilam: {out} is already complete")
+            return 0
+    _preflight(cfg)
+    try:
+        sim = job.build(cfg)
+    except ValueError as e:
+        raise InputError(str(e)) from None
+    if hasattr(sim.loading, "attach_output"):  # before load: its sync then sees the frames written so far
+        sim.loading.attach_output(out, cfg)
     if ck.exists():
-        checkpoint.load(sim, ck)
-    elif (out / "summary.json").exists() and job.read_summary(out).get("completed"):
-        print(f"perilam: {out} is already complete")
-        return 0
+        try:
+            checkpoint.load(sim, ck, config_text=text)
+        except checkpoint.CheckpointError as e:
+            raise InputError(f"dir: {e}") from None
     return _run(cfg, out, progress, sim=sim, resume=True)
 
 

@@ -10,7 +10,7 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
 
 from .body import layer_count
 
@@ -38,7 +38,7 @@ class LaminaConfig(_Strict):
     def _positive_definite(self):
         nu21 = self.nu12 * self.E2 / self.E1
         if self.nu12 * nu21 >= 1:
-            raise ValueError(f"nu12 = {self.nu12} with E2/E1 = {self.E2 / self.E1:g} gives nu12*nu21 >= 1 (stiffness not positive definite)")
+            raise ValueError(f"nu12: {self.nu12} with E2/E1 = {self.E2 / self.E1:g} gives nu12*nu21 >= 1 (stiffness not positive definite)")
         return self
 
     def build(self):
@@ -73,16 +73,29 @@ class OutputConfig(_Strict):
     progress: bool = True
 
 
+def _material_kind(v):
+    """Tag of a material table: ``kind``, "lamina" where the table leaves it out."""
+    if isinstance(v, dict):
+        return v.get("kind", "lamina")
+    return getattr(v, "kind", None)
+
+
+_MaterialOrLamina = Annotated[
+    Union[Annotated[LaminaConfig, Tag("lamina")], Annotated[IsotropicConfig, Tag("isotropic")]],
+    Discriminator(_material_kind),
+]
+
+
 class _Common(_Strict):
     fiber_angle_deg: float = Field(0.0, ge=-360, le=360, description="fibre angle, deg")
     thickness: float = Field(1.0, gt=0, le=1e3, description="lamina thickness h, mm")
     horizon_factor: float = Field(3.0, ge=1.0, le=8.0, description="delta / dx")
-    tolerance_deg: float = Field(5.0, gt=0, le=45, description="fibre/matrix bond angle tolerance, deg")
+    tolerance_deg: float = Field(5.0, gt=0, lt=45, description="fibre/matrix bond angle tolerance, deg (< 45 so that no bond is both)")
     surface_correction: bool = True
     bond_constants: Literal["study", "calibrated"] = "study"
     solver: Literal["adr", "verlet"] = "adr"
     failure: bool = True
-    material: Material = Field(default_factory=LaminaConfig)
+    material: _MaterialOrLamina = Field(default_factory=LaminaConfig)
     output: OutputConfig = Field(default_factory=OutputConfig)
 
 
@@ -103,14 +116,28 @@ class TensionConfig(_Common):
     @model_validator(mode="after")
     def _geometry(self):
         dx = self.width / self.nx
-        if abs(self.length / self.ny - dx) > 1e-6 * dx:
-            raise ValueError(f"ny: the grid must be square; width/nx = {dx:g} mm needs ny = length/dx = {self.length / dx:g}")
+        # the same 1e-9 as body.rectangle, so that a config accepted here always builds
+        if abs(self.length / self.ny - dx) > 1e-9 * dx:
+            raise ValueError(
+                f"ny: the grid must be square; width/nx = {dx:g} mm needs ny = length/dx = {self.length / dx:g}, got {self.ny}"
+            )
+        horizon = self.horizon_factor * dx
+        if self.width < 2 * horizon or self.length < 2 * horizon:
+            raise ValueError(
+                f"nx: the plate ({self.width:g} x {self.length:g} mm) must be at least two horizons "
+                f"(2 x {horizon:g} mm) wide and long: nx >= {2 * self.horizon_factor:g}"
+            )
         if self.hole_diameter >= min(self.width, self.length) - 2 * dx:
-            raise ValueError(f"hole_diameter: {self.hole_diameter:g} mm must be < {min(self.width, self.length) - 2 * dx:g} mm (inside the plate)")
-        if self.grip_displacement == 0:
-            raise ValueError("grip_displacement: must be non-zero (mm)")
+            raise ValueError(
+                f"hole_diameter: must be in [0, {min(self.width, self.length) - 2 * dx:g}) mm "
+                f"(inside the {self.width:g} x {self.length:g} mm plate with a ligament of at least one grid spacing), got {self.hole_diameter:g}"
+            )
+        if self.grip_displacement == 0 or abs(self.grip_displacement) >= self.length:
+            raise ValueError(
+                f"grip_displacement: must be non-zero with |U| < length = {self.length:g} mm, got {self.grip_displacement:g}"
+            )
         if self.increments > self.steps:
-            raise ValueError(f"increments: must be <= steps ({self.steps}), got {self.increments}")
+            raise ValueError(f"increments: must be in [1, steps = {self.steps}], got {self.increments}")
         return self
 
 
@@ -133,12 +160,16 @@ class CuttingConfig(_Common):
     steady_from: float = Field(0.5, ge=0, lt=1, description="steady window: fraction of travel after which means are taken")
     damage_threshold: float = Field(0.3, gt=0, lt=1, description="damage index above which a point counts as damaged")
     steps: int = Field(4000, ge=1, le=10_000_000, description="solver steps")
+    substeps: int = Field(1, ge=1, le=100_000, description="solver steps per tool increment (1 = the study)")
 
     @model_validator(mode="after")
     def _geometry(self):
         dx = self.width / self.n
-        if self.depth >= self.height - (layer_count(self.horizon_factor * dx, dx) + 2) * dx:
-            raise ValueError(f"depth: {self.depth:g} mm must be below the workpiece height {self.height:g} mm")
+        if self.substeps > self.steps:
+            raise ValueError(f"substeps: must be <= steps ({self.steps}), got {self.substeps}")
+        limit = self.height - (layer_count(self.horizon_factor * dx, dx) + 2) * dx
+        if self.depth >= limit:
+            raise ValueError(f"depth: must be in [{dx:g}, {limit:g}) mm (the workpiece height less the fixture layers and 2 dx), got {self.depth:g}")
         if self.depth < dx:
             raise ValueError(f"depth: {self.depth:g} mm must be at least one grid spacing dx = {dx:g} mm")
         if self.cut_length >= self.width - self.horizon_factor * dx:
@@ -169,18 +200,114 @@ def load(path: str | Path):
     return parse(data)
 
 
+_TAGS = {"tension": TensionConfig, "cutting": CuttingConfig, "lamina": LaminaConfig, "isotropic": IsotropicConfig}
+_UNIONS = {"config": ("scenario", ("tension", "cutting")), "material": ("kind", ("lamina", "isotropic"))}
+
+
+def _walk(loc):
+    """Dotted field name, FieldInfo (or None) and enclosing model of an error location."""
+    names, info, model, union = [], None, None, "config"
+    for p in loc[1:] if loc and loc[0] == "config" else loc:
+        p = str(p)
+        if model is None and union is not None and p in _TAGS:
+            model, union = _TAGS[p], None
+            continue
+        if model is not None and p in model.model_fields:
+            info = model.model_fields[p]
+            names.append(p)
+            ann = info.annotation
+            if isinstance(ann, type) and issubclass(ann, BaseModel):
+                model, union = ann, None
+            elif p in _UNIONS:
+                model, union = None, p
+            else:
+                model, union = None, None
+            continue
+        names.append(p)
+        info = None
+    return ".".join(names), info, model, union
+
+
+def _num(v) -> str:
+    v = float(v)
+    return str(int(v)) if v == int(v) and abs(v) < 1e15 else f"{v:g}"
+
+
+def _range(info) -> str:
+    """'in (0, 1e4]' from a field's bounds, '' where it has none."""
+    lo = hi = None
+    for m in getattr(info, "metadata", []):
+        for attr, side in (("gt", "("), ("ge", "[")):
+            if getattr(m, attr, None) is not None:
+                lo = f"{side}{_num(getattr(m, attr))}"
+        for attr, side in (("lt", ")"), ("le", "]")):
+            if getattr(m, attr, None) is not None:
+                hi = f"{_num(getattr(m, attr))}{side}"
+    if lo is None and hi is None:
+        return ""
+    return f" in {lo or '(-inf'}, {hi or 'inf)'}"
+
+
+def _allowed(info) -> str:
+    """What a field accepts, in words: type, range, unit/meaning."""
+    if info is None:
+        return ""
+    ann = info.annotation
+    desc = f" ({info.description})" if info.description else ""
+    if ann is bool:
+        return "must be true or false" + desc
+    if ann is int:
+        return "must be an integer" + _range(info) + desc
+    if ann is float:
+        return "must be a finite number" + _range(info) + desc
+    args = getattr(ann, "__args__", None)
+    if args and all(isinstance(a, str) for a in args):
+        return "must be one of " + ", ".join(repr(a) for a in args) + desc
+    return ""
+
+
+def _given(e) -> str:
+    given = e.get("input")
+    if isinstance(given, dict) or given is None:
+        return ""
+    r = repr(given)
+    return f"; got {r if len(r) <= 60 else r[:57] + '...'}"
+
+
 def format_errors(err: ValidationError) -> list[str]:
-    """One line per failing field: dotted name, what is allowed, what was given."""
+    """One line per failing field: dotted name, what is allowed (type, range, unit), what
+    was given.  Every line starts with the name of a real field (or ``config`` for the
+    file as a whole; for an unknown key, the key itself, called an unknown setting)."""
     lines = []
     for e in err.errors():
-        loc = [str(p) for p in e["loc"] if p not in ("config",) and not str(p).endswith("Config")]
-        loc = [p for p in loc if p not in ("tension", "cutting", "lamina", "isotropic")] or ["config"]
-        msg = e["msg"].removeprefix("Value error, ")
-        name = ".".join(loc)
-        if msg.split(":")[0].strip().isidentifier() and ":" in msg and name in ("config",):
-            name, msg = msg.split(":", 1)
-            msg = msg.strip()
-        given = e.get("input")
-        extra = "" if isinstance(given, dict) or given is None else f" (got {given!r})"
-        lines.append(f"{name}: {msg}{extra}")
+        name, info, model, union = _walk(tuple(e["loc"]))
+        typ, msg = e["type"], e["msg"]
+        if typ == "value_error":  # from a model validator: "field: text" names the field
+            msg = msg.removeprefix("Value error, ")
+            head, sep, rest = msg.partition(":")
+            if sep and head.strip().isidentifier():
+                name = f"{name}.{head.strip()}" if name else head.strip()
+                msg = rest.strip()
+            lines.append(f"{name or 'config'}: {msg}")
+            continue
+        if typ == "extra_forbidden":
+            parent, _, key = name.rpartition(".")
+            pname, _, pmodel, _ = _walk(tuple(e["loc"])[:-1])
+            allowed = ", ".join(pmodel.model_fields) if pmodel is not None else ""
+            lines.append(f"{pname or 'config'}: unknown setting {key!r}; allowed settings: {allowed}")
+            continue
+        if typ in ("union_tag_not_found", "union_tag_invalid") and not isinstance(e.get("input"), dict):
+            lines.append(f"{name or 'config'}: must be a table (dict) of settings{_given(e)}")
+            continue
+        if typ in ("union_tag_not_found", "union_tag_invalid"):
+            tag, options = _UNIONS.get(name.rpartition(".")[2] if name else "config", ("scenario", ("tension", "cutting")))
+            full = f"{name}.{tag}" if name else tag
+            got = e.get("ctx", {}).get("tag")
+            lines.append(f"{full}: must be one of {', '.join(repr(o) for o in options)}" + (f"; got {got!r}" if got else " (missing)"))
+            continue
+        if typ in ("model_type", "model_attributes_type", "dict_type") or (info is None and model is not None):
+            lines.append(f"{name or 'config'}: must be a table (dict) of settings{_given(e)}")
+            continue
+        allowed = _allowed(info)
+        lines.append(f"{name or 'config'}: {allowed or msg}{_given(e)}")
     return lines

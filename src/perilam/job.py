@@ -48,13 +48,17 @@ def cutting_case(cfg: CuttingConfig):
 
 def build(cfg):
     """The simulation of a validated config (nothing runs yet)."""
+    t0 = time.perf_counter()
     if cfg.scenario == "tension":
         from .scenarios.tension import build_tension
 
-        return build_tension(tension_case(cfg))
-    from .scenarios.cutting import build_cutting
+        sim = build_tension(tension_case(cfg))
+    else:
+        from .scenarios.cutting import build_cutting
 
-    return build_cutting(cutting_case(cfg))
+        sim = build_cutting(cutting_case(cfg))
+    sim.build_time_s = time.perf_counter() - t0
+    return sim
 
 
 def summarise(cfg, sim) -> Result:
@@ -106,9 +110,8 @@ def run(cfg, out: str | Path | None = None, progress: bool | None = None, stop=N
     """Run a validated config; write its files to ``out`` if given."""
     from .checkpoint import Checkpointer
 
-    t0 = time.perf_counter()
     sim = sim or build(cfg)
-    build_s = time.perf_counter() - t0
+    build_s = getattr(sim, "build_time_s", None)
     progress = cfg.output.progress if progress is None else progress
     ck = None
     if out is not None:

@@ -325,12 +325,17 @@ def fictitious_density(system: BondSystem, extra: float = 0.0) -> np.ndarray:
 
 
 @njit(parallel=True, fastmath=True, cache=True)
-def dilatation_kernel(x, u, offsets, neighbours, wd, fail_class, s_t, s_c, intact, dd, check_failure, theta, n_broken):
+def dilatation_kernel(x, u, offsets, neighbours, wd, kb, fail_class, s_t, s_c, intact, dd, check_failure, theta, n_broken):
     """theta_k = d delta sum_j G^d s_kj Lambda_kj w_kj (MODEL.md "Dilatation"), breaking
     first every intact bond whose stretch passes its critical value (MODEL.md "Failure":
-    s > s_t or s < -s_c of its class).  Bond k->j and j->i see the same stretch, so both
-    ends break together without any shared write."""
+    s > s_t or s < -s_c of its class).
+
+    A broken bond keeps its slot with zero weights (wd = kb = 0), so the loops carry no
+    branch on ``intact``; bond k->j and j->k see the same stretch, so both ends break in
+    the same step without any shared write.  ``tiny`` keeps a broken bond whose two points
+    coincide from making 0/0."""
     n = len(offsets) - 1
+    tiny = 1e-300
     for k in prange(n):
         xk0 = x[k, 0]
         xk1 = x[k, 1]
@@ -339,22 +344,21 @@ def dilatation_kernel(x, u, offsets, neighbours, wd, fail_class, s_t, s_c, intac
         acc = 0.0
         broke = 0
         for b in range(offsets[k], offsets[k + 1]):
-            if intact[b] == 0:
-                continue
             j = neighbours[b]
             e0 = x[j, 0] - xk0
             e1 = x[j, 1] - xk1
             y0 = e0 + u[j, 0] - uk0
             y1 = e1 + u[j, 1] - uk1
             L0 = np.sqrt(e0 * e0 + e1 * e1)
-            L = np.sqrt(y0 * y0 + y1 * y1)
+            L = np.sqrt(y0 * y0 + y1 * y1) + tiny
             s = (L - L0) / L0
             if check_failure:
                 fc = fail_class[b]
-                if s > s_t[fc] or s < -s_c[fc]:
+                if (s > s_t[fc] or s < -s_c[fc]) and intact[b] != 0:
                     intact[b] = 0
+                    wd[b] = 0.0
+                    kb[b] = 0.0
                     broke += 1
-                    continue
             lam = (y0 * e0 + y1 * e1) / (L * L0)
             acc += wd[b] * s * lam
         theta[k] = dd * acc
@@ -362,12 +366,14 @@ def dilatation_kernel(x, u, offsets, neighbours, wd, fail_class, s_t, s_c, intac
 
 
 @njit(parallel=True, fastmath=True, cache=True)
-def force_kernel(x, u, offsets, neighbours, wd, kb, intact, theta, A, force):
+def force_kernel(x, u, offsets, neighbours, wd, kb, theta, A, force):
     """Internal force density of every point, N/mm^3 (MODEL.md "Force density" and
     "Equation of motion"): sum_j (t_kj - t_jk) V_j =
     sum_j [A G^d Lambda/|xi| (theta_k + theta_j) + 2 delta G^b (b_kj + b_jk) s] w y/|y|,
-    with A = 2 delta a d; kb holds the bracketed bond term times w."""
+    with A = 2 delta a d; kb holds the bracketed bond term times w; broken bonds have
+    wd = kb = 0."""
     n = len(offsets) - 1
+    tiny = 1e-300
     for k in prange(n):
         xk0 = x[k, 0]
         xk1 = x[k, 1]
@@ -377,20 +383,18 @@ def force_kernel(x, u, offsets, neighbours, wd, kb, intact, theta, A, force):
         f0 = 0.0
         f1 = 0.0
         for b in range(offsets[k], offsets[k + 1]):
-            if intact[b] == 0:
-                continue
             j = neighbours[b]
             e0 = x[j, 0] - xk0
             e1 = x[j, 1] - xk1
             y0 = e0 + u[j, 0] - uk0
             y1 = e1 + u[j, 1] - uk1
             L0 = np.sqrt(e0 * e0 + e1 * e1)
-            L = np.sqrt(y0 * y0 + y1 * y1)
+            L = np.sqrt(y0 * y0 + y1 * y1) + tiny
             s = (L - L0) / L0
             lam = (y0 * e0 + y1 * e1) / (L * L0)
-            t = A * wd[b] * lam / L0 * (thk + theta[j]) + kb[b] * s
-            f0 += t * y0 / L
-            f1 += t * y1 / L
+            t = (A * wd[b] * lam / L0 * (thk + theta[j]) + kb[b] * s) / L
+            f0 += t * y0
+            f1 += t * y1
         force[k, 0] = f0
         force[k, 1] = f1
 
@@ -412,21 +416,31 @@ def damage_kernel(offsets, weight, intact, damage):
 class InternalForce:
     """Callable evaluating the internal force density of a BondSystem for displacements u.
 
-    Holds the work arrays so the step loop allocates nothing."""
+    Holds the work arrays so the step loop allocates nothing.  The kernels run on float32
+    copies of the bond weights with broken bonds zeroed (``wd_eff``, ``kb_eff``): half the
+    memory traffic of float64, and sums stay in float64; ``refresh()`` rebuilds them from
+    ``system.intact`` (after a restart)."""
 
     def __init__(self, system: BondSystem, failure: bool = True):
         self.s = system
         self.failure = failure
         self.theta = np.zeros(system.n_points)
         self.n_broken = np.zeros(system.n_points, dtype=np.int64)
+        self.refresh()
+
+    def refresh(self) -> None:
+        s = self.s
+        ok = s.intact != 0
+        self.wd_eff = np.where(ok, s.wd, 0.0).astype(np.float32)
+        self.kb_eff = np.where(ok, s.kb, 0.0).astype(np.float32)
 
     def __call__(self, u: np.ndarray, out: np.ndarray) -> None:
         s = self.s
         dilatation_kernel(
-            s.x, u, s.offsets, s.neighbours, s.wd, s.fail_class, s.s_tension, s.s_compression,
+            s.x, u, s.offsets, s.neighbours, self.wd_eff, self.kb_eff, s.fail_class, s.s_tension, s.s_compression,
             s.intact, s.dd, self.failure, self.theta, self.n_broken,
         )
-        force_kernel(s.x, u, s.offsets, s.neighbours, s.wd, s.kb, s.intact, self.theta, s.A, out)
+        force_kernel(s.x, u, s.offsets, s.neighbours, self.wd_eff, self.kb_eff, self.theta, s.A, out)
 
     def broken_bonds(self) -> int:
         """Directed bonds broken so far (each bond counted at both ends)."""

@@ -16,16 +16,47 @@ from pathlib import Path
 import numpy as np
 
 
+def _umask() -> int:
+    m = os.umask(0)
+    os.umask(m)
+    return m
+
+
+_UMASK = _umask()
+
+
+def _fsync_dir(d: Path) -> None:
+    try:
+        fd = os.open(d, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
 @contextmanager
 def atomic_path(path: str | Path, suffix: str = ""):
-    """Yield a temp path beside ``path``; on success rename it onto ``path``."""
+    """Yield a temp path beside ``path``; on success fsync it and rename it onto ``path``.
+
+    The temp file is a hidden ``.NAME.XXXX.tmp`` in the same folder (same file system, so
+    the rename is atomic); on any failure, KeyboardInterrupt included, it is removed and
+    ``path`` keeps its previous content (or stays absent).  A process killed with SIGKILL
+    can leave a stale temp file, never a truncated file under the final name."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp" + suffix, dir=path.parent)
     os.close(fd)
     try:
         yield Path(tmp)
+        with open(tmp, "rb+") as fh:  # writers may have closed without syncing
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the file ordinary permissions
         os.replace(tmp, path)
+        _fsync_dir(path.parent)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
@@ -36,25 +67,31 @@ def write_text(path, text: str) -> None:
     with atomic_path(path) as tmp:
         with open(tmp, "w") as fh:
             fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
 
 
-def _jsonable(v):
-    if isinstance(v, (np.floating,)):
-        return float(v)
-    if isinstance(v, (np.integer,)):
-        return int(v)
+def _clean(v):
+    """JSON-safe copy: numpy scalars and arrays to Python, NaN/Inf floats to null (only
+    numbers: text that happens to contain "NaN" is left alone)."""
+    if isinstance(v, dict):
+        return {str(k): _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
     if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, float) and not np.isfinite(v):
-        return None
+        return _clean(v.tolist())
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        v = float(v)
+        return v if np.isfinite(v) else None
+    if isinstance(v, Path):
+        return str(v)
     return v
 
 
 def write_json(path, data: dict) -> None:
-    clean = json.loads(json.dumps(data, default=_jsonable, allow_nan=True).replace("NaN", "null"))
-    write_text(path, json.dumps(clean, indent=2, sort_keys=False) + "\n")
+    write_text(path, json.dumps(_clean(data), indent=2, sort_keys=False, allow_nan=False) + "\n")
 
 
 def write_npz(path, **arrays) -> None:
@@ -75,6 +112,8 @@ def write_csv(path, columns: dict[str, np.ndarray]) -> None:
 
 
 def _fmt(v):
+    if isinstance(v, (str, np.str_, bytes)):
+        return str(v)
     if isinstance(v, (np.integer, int)):
         return str(int(v))
     v = float(v)
@@ -82,7 +121,7 @@ def _fmt(v):
         return ""
     if v == int(v) and abs(v) < 1e15:
         return str(int(v))
-    return f"{v:.10g}"
+    return repr(v)  # shortest text that reads back as the same double: the CSV is lossless
 
 
 def write_vtu(path, x: np.ndarray, point_data: dict[str, np.ndarray]) -> None:
@@ -103,9 +142,12 @@ def write_vtu(path, x: np.ndarray, point_data: dict[str, np.ndarray]) -> None:
         meshio.write(tmp, mesh, file_format="vtu")
 
 
-def write_pvd(path, frames: list[tuple[float, str]]) -> None:
-    """ParaView collection of a VTU series (time value, file name)."""
-    rows = "\n".join(f'    <DataSet timestep="{t:.6g}" group="" part="0" file="{f}"/>' for t, f in frames)
+def write_pvd(path, frames: list[tuple]) -> None:
+    """ParaView collection of a VTU series: (time value, file name[, part]) per dataset;
+    datasets of one time with different parts (workpiece, tool) show together."""
+    rows = "\n".join(
+        f'    <DataSet timestep="{f[0]:.6g}" group="" part="{f[2] if len(f) > 2 else 0}" file="{f[1]}"/>' for f in frames
+    )
     write_text(
         path,
         '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'

@@ -6,6 +6,15 @@ A scenario supplies a *loading* object with:
   prescribe(n, u) write the prescribed displacements of step n into u
   external(n, u, force)   add external force density (contact) into force
   record(n, state, internal, solver)  store the history row of step n
+  sync(n, u)      (optional) put its own bookkeeping back to "step n comes next" after a
+                  restart from a checkpoint
+  checkpoint_state() / restore_state(d)  (optional) extra arrays a checkpoint must carry
+
+Fault guard (docs/reliability.md): after every step the displacement and the force density
+are checked for NaN / Inf and |u| beyond ``runaway_limit``; a fault raises
+``NumericalFault`` naming the step (0-based, as the ``step`` column of history.csv) and the
+point, after putting the last good state (a snapshot taken every ``guard_every`` steps and
+at every checkpoint) back into the simulation.
 """
 from __future__ import annotations
 
@@ -16,7 +25,23 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from .laminate import BondSystem, InternalForce
-from .solvers.state import NumericalFault, SolverState, check_finite
+from .solvers.state import NumericalFault, SolverState
+
+#: solver attributes that carry over from one step to the next besides the arrays
+SOLVER_SCALARS = ("residual", "last_damping", "extra_norm")
+
+
+def _first_bad(a: np.ndarray, limit: float | None):
+    """(point, text) of the first point of ``a`` (N, 2) that is NaN/Inf or beyond limit."""
+    bad = ~np.isfinite(a).all(axis=1)
+    if bad.any():
+        return int(np.argmax(bad)), "NaN or Inf"
+    if limit is not None:
+        mag = np.abs(a).max(axis=1)
+        k = int(np.argmax(mag))
+        if mag[k] > limit:
+            return k, f"{mag[k]:.3g} > {limit:.3g} mm"
+    return None
 
 
 @dataclass
@@ -27,7 +52,7 @@ class Simulation:
     solver: object
     lam: np.ndarray
     runaway_limit: float = 1.0e3  # mm: a displacement beyond this is a numerical fault
-    guard_every: int = 50
+    guard_every: int = 50  # steps between snapshots of the last good state
     state: SolverState | None = None
     wall_time_s: float = 0.0
     good: dict | None = field(default=None, repr=False)
@@ -39,7 +64,7 @@ class Simulation:
 
     # -- snapshots of everything that changes, for fault recovery and checkpoints
     def snapshot(self) -> dict:
-        return {
+        snap = {
             "u": self.state.u.copy(),
             "v": self.state.v.copy(),
             "force": self.state.force.copy(),
@@ -48,19 +73,53 @@ class Simulation:
             "intact": self.system.intact.copy(),
             "n_broken": self.internal.n_broken.copy(),
         }
+        for k in SOLVER_SCALARS:
+            if hasattr(self.solver, k):
+                snap["solver__" + k] = float(getattr(self.solver, k))
+        return snap
 
     def restore(self, snap: dict) -> None:
         self.state = SolverState(snap["u"].copy(), snap["v"].copy(), snap["force"].copy(), int(snap["step"]))
         self.solver.prepare(self.lam, self.state)
         if hasattr(self.solver, "force_prev"):
             self.solver.force_prev = snap["force_prev"].copy()
+        for k in SOLVER_SCALARS:
+            if "solver__" + k in snap and hasattr(self.solver, k):
+                setattr(self.solver, k, float(snap["solver__" + k]))
         self.system.intact[:] = snap["intact"]
         self.internal.n_broken[:] = snap["n_broken"]
+        if hasattr(self.internal, "refresh"):  # derived per-bond arrays (broken bonds zeroed)
+            self.internal.refresh()
+
+    def _where(self, k: int) -> str:
+        x = self.system.x[k]
+        return f"(x = {x[0]:.6g} mm, y = {x[1]:.6g} mm)"
+
+    def guard(self, n: int) -> None:
+        """Raise NumericalFault if step n left NaN/Inf or a runaway displacement.
+        Cheap when all is well: four reductions, no temporary arrays."""
+        st = self.state
+        lim = self.runaway_limit
+        u_hi, u_lo = st.u.max(), st.u.min()
+        f_hi, f_lo = st.force.max(), st.force.min()
+        if u_hi <= lim and u_lo >= -lim and np.isfinite(f_hi) and np.isfinite(f_lo):
+            return
+        bad_f = _first_bad(st.force, None)
+        if bad_f is not None:  # the cause; NaN in u follows from it
+            k, what = bad_f[0], f"force density is {bad_f[1]} at {self._where(bad_f[0])}"
+        else:
+            k, txt = _first_bad(st.u, lim)
+            kind = "is NaN or Inf" if txt == "NaN or Inf" else f"ran away, |u| = {txt}"
+            what = f"displacement {kind} {self._where(k)}"
+        raise NumericalFault(n, k, what)
 
     def run(self, progress: bool = True, checkpoint=None, checkpoint_every: int = 0, stop=None, label: str = "steps"):
         """Run from the current step to solver.steps.  ``checkpoint(sim)`` is called every
         ``checkpoint_every`` steps; ``stop()`` returning True ends the loop cleanly after
-        the current step (Ctrl-C handling).  Returns the number of steps done."""
+        the current step (Ctrl-C handling).  Returns the number of steps done.
+
+        On a numerical fault the last good state is restored and NumericalFault raised;
+        its message names the step, the point and the step of the state kept."""
         st, loading, solver = self.state, self.loading, self.solver
         t0 = time.perf_counter()
         n_end = solver.steps
@@ -76,14 +135,19 @@ class Simulation:
                 solver.step(st, loading.free)
                 st.step = n + 1
                 done += 1
-                if st.step % self.guard_every == 0 or st.step == n_end:
-                    try:
-                        check_finite(st.step, st.u, self.runaway_limit)
-                    except NumericalFault:
-                        self.restore(self.good)
-                        raise
+                try:
+                    self.guard(n)
+                except NumericalFault as e:
+                    self.restore(self.good)
+                    if hasattr(loading, "sync"):
+                        loading.sync(self.state.step, self.state.u)
+                    raise NumericalFault(
+                        e.step, e.point, f"{e.what}; kept the last good state, after {self.state.step} completed steps"
+                    ) from None
+                ck_now = checkpoint is not None and checkpoint_every and st.step % checkpoint_every == 0
+                if st.step % self.guard_every == 0 or ck_now:
                     self.good = self.snapshot()
-                if checkpoint is not None and checkpoint_every and st.step % checkpoint_every == 0:
+                if ck_now:
                     checkpoint(self)
                 bar.update(1)
                 if stop is not None and stop():

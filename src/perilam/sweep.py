@@ -50,9 +50,10 @@ def run_angle(cfg_dump: dict, folder: str) -> dict:
     sim = job.build(cfg)
     ck = folder / checkpoint.NAME
     if ck.exists():
+        sim.loading.attach_output(folder, cfg) if hasattr(sim.loading, "attach_output") else None
         try:
-            checkpoint.load(sim, ck)
-        except Exception:  # a checkpoint of another config: start afresh
+            checkpoint.load(sim, ck)  # a worker died mid-run: continue where it stopped
+        except checkpoint.CheckpointError:  # a checkpoint of another config: start afresh
             sim = job.build(cfg)
     res = job.run(cfg, folder, progress=False, sim=sim)
     return res.summary

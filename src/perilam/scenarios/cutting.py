@@ -151,15 +151,20 @@ class CuttingLoading:
             self.body.x[m] + state.u[m],
             {"displacement": state.u[m], "damage": dmg[m], "reference": self.body.x[m]},
         )
-        write_vtu(self.out_dir / f"series/tool_{n:06d}.vtu", self.tool.world_points(), {})
-        self.frames = [f for f in self.frames if f[0] != n] + [(float(n), name)]
+        tool = f"series/tool_{n:06d}.vtu"
+        write_vtu(self.out_dir / tool, self.tool.world_points(), {})
+        self.frames = [f for f in self.frames if f[0] != n] + [(float(n), name, 0), (float(n), tool, 1)]
         write_pvd(self.out_dir / "series.pvd", sorted(self.frames))
 
     def sync(self, n, u) -> None:
         if n > 0:
             self.prescribe(n - 1, u)
         if self.out_dir is not None and (self.out_dir / "series").exists():
-            self.frames = sorted((float(p.stem.split("_")[1]), f"series/{p.name}") for p in (self.out_dir / "series").glob("frame_*.vtu") if int(p.stem.split("_")[1]) < n)
+            self.frames = sorted(
+                (float(p.stem.split("_")[1]), f"series/{p.name}", 0 if p.name.startswith("frame") else 1)
+                for p in (self.out_dir / "series").glob("*_*.vtu")
+                if int(p.stem.split("_")[1]) < n
+            )
 
     def steady_window(self, hist) -> np.ndarray:
         """Steps whose tool travel is past steady_from * cut_length (docs/cutting.md); with

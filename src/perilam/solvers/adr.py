@@ -23,26 +23,50 @@ from ..laminate import ConfigurationError
 from .state import SolverState
 
 
+#: points per block of the damping reduction: a fixed block size makes the summation
+#: order a function of the point count only, not of the thread count, so runs with any
+#: NUMBA_NUM_THREADS give the same bits (a plain prange reduction splits the sum per thread)
+REDUCTION_BLOCK = 256
+
+
 @njit(parallel=True, fastmath=False, cache=True)
-def adr_damping(u, v, force, force_prev, lam, free):
-    """Return (U^T k U, U^T U, |F_free|^2, |F_fixed|^2) over the degrees of freedom."""
+def adr_damping(u, v, force, force_prev, lam, free, part):
+    """Return (U^T k U, U^T U, |F_free|^2, |F_fixed|^2) over the degrees of freedom.
+
+    Deterministic two-level reduction: each block of REDUCTION_BLOCK points is summed in
+    order (blocks in parallel), then the block sums are added in block order."""
     n = u.shape[0]
+    nblk = (n + REDUCTION_BLOCK - 1) // REDUCTION_BLOCK  # part: (nblk, 4) work array
+    for blk in prange(nblk):
+        num = 0.0
+        den = 0.0
+        rfree = 0.0
+        rfix = 0.0
+        for i in range(blk * REDUCTION_BLOCK, min(n, (blk + 1) * REDUCTION_BLOCK)):
+            for c in range(2):
+                f = force[i, c]
+                if free[i, c]:
+                    rfree += f * f
+                    vi = v[i, c]
+                    if vi != 0.0:
+                        k = -(f - force_prev[i, c]) / (lam[i] * vi)
+                        num += u[i, c] * k * u[i, c]
+                    den += u[i, c] * u[i, c]
+                else:
+                    rfix += f * f
+        part[blk, 0] = num
+        part[blk, 1] = den
+        part[blk, 2] = rfree
+        part[blk, 3] = rfix
     num = 0.0
     den = 0.0
     rfree = 0.0
     rfix = 0.0
-    for i in prange(n):
-        for c in range(2):
-            f = force[i, c]
-            if free[i, c]:
-                rfree += f * f
-                vi = v[i, c]
-                if vi != 0.0:
-                    k = -(f - force_prev[i, c]) / (lam[i] * vi)
-                    num += u[i, c] * k * u[i, c]
-                den += u[i, c] * u[i, c]
-            else:
-                rfix += f * f
+    for blk in range(nblk):
+        num += part[blk, 0]
+        den += part[blk, 1]
+        rfree += part[blk, 2]
+        rfix += part[blk, 3]
     return num, den, rfree, rfix
 
 
@@ -80,11 +104,12 @@ class AdaptiveDynamicRelaxation:
 
     def prepare(self, lam: np.ndarray, state: SolverState) -> None:
         self.lam = np.ascontiguousarray(lam)
+        self.part = np.zeros(((len(lam) + REDUCTION_BLOCK - 1) // REDUCTION_BLOCK, 4))
         self.force_prev = state.force.copy()
 
     def step(self, state: SolverState, free: np.ndarray) -> None:
         """Advance one step given state.force = F^n at state.u = U^n."""
-        num, den, rfree, rfix = adr_damping(state.u, state.v, state.force, self.force_prev, self.lam, free)
+        num, den, rfree, rfix = adr_damping(state.u, state.v, state.force, self.force_prev, self.lam, free, self.part)
         c = 2.0 * np.sqrt(num / den) if (den > 0 and num > 0) else 0.0
         c = min(c, 1.999)  # keep (2 - c) > 0: c is bounded by 2 for a stable lambda
         adr_update(state.u, state.v, state.force, self.force_prev, self.lam, free, c, state.step == 0)

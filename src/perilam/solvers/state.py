@@ -30,14 +30,3 @@ class SolverState:
 
     def copy(self) -> "SolverState":
         return SolverState(self.u.copy(), self.v.copy(), self.force.copy(), self.step)
-
-
-def check_finite(step: int, u: np.ndarray, limit: float) -> None:
-    """Raise NumericalFault for NaN/Inf or |u| beyond ``limit`` (mm)."""
-    mag = np.abs(u).max(axis=1)
-    bad = ~np.isfinite(mag)
-    if bad.any():
-        raise NumericalFault(step, int(np.argmax(bad)), "displacement is NaN or Inf")
-    k = int(np.argmax(mag))
-    if mag[k] > limit:
-        raise NumericalFault(step, k, f"runaway displacement |u| = {mag[k]:.3g} mm > {limit:.3g} mm")

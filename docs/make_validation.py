@@ -1,0 +1,33 @@
+"""`make validation`: regenerate every validation table and picture at full resolution.
+
+Runs, in order (each script writes its own markdown page and pictures):
+  docs/validation_tension.py   PD vs FEM and closed forms, open-hole tension, damage runs
+  docs/anisotropy_table.py     stiffness errors at any angle, study vs calibrated constants
+  docs/validation_cutting.py   the study's cutting findings, eight-angle tables, grid study
+and writes docs/validation.md, the index of the three.  Pass --quick to smoke-test the
+scripts on small grids.
+"""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+SCRIPTS = ["validation_tension.py", "anisotropy_table.py", "validation_cutting.py"]
+
+
+def main() -> int:
+    extra = sys.argv[1:]
+    for s in SCRIPTS:
+        print(f"== {s}", flush=True)
+        args = [sys.executable, str(DOCS / s)] + (extra if s == "validation_cutting.py" else [])
+        r = subprocess.run(args)
+        if r.returncode != 0:
+            print(f"{s} failed with exit status {r.returncode}", file=sys.stderr)
+            return r.returncode
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

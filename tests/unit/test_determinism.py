@@ -1,0 +1,63 @@
+"""Determinism: the same input and thread count give the same bits; NUMBA_NUM_THREADS=1
+and 2 agree within 1e-10 relative (each run in its own process)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from _runs import assert_same_bits, fields, run
+
+OUT = ["--no-vtu", "--no-plots", "--no-progress"]
+CASES = {
+    # bonds break (grip 1 mm = 1 % strain > Yt/E2): the most sensitive case
+    "tension": ["tension", "--nx", 20, "--ny", 40, "--steps", 240, "--increments", 3, "--grip-displacement", 1.0] + OUT,
+    "cutting": ["cut", "--n", 40, "--depth", 0.6, "--cut-length", 1.0, "--steps", 200] + OUT,
+}
+RTOL = 1e-10
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    done = {}
+
+    def get(case, threads, tag=""):
+        key = (case, threads, tag)
+        if key not in done:
+            out = tmp_path_factory.mktemp(f"{case}_{threads}{tag}")
+            r = run(CASES[case] + ["--out", out], threads=threads)
+            assert r.returncode == 0, r.stderr
+            done[key] = out
+        return done[key]
+
+    return get
+
+
+def test_same_input_same_threads_same_bits(runs):
+    import json
+
+    a = runs("tension", 2)
+    assert json.loads((a / "summary.json").read_text())["broken_bonds"] > 0  # failure active: a sensitive case
+    assert_same_bits(a, runs("tension", 2, "again"))
+
+
+def _columns(out):
+    import csv
+
+    with open(out / "history.csv") as fh:
+        rows = list(csv.reader(fh))
+    return {name: np.array([float(r[i]) if r[i] else np.nan for r in rows[1:]]) for i, name in enumerate(rows[0])}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_thread_counts_agree(runs, case):
+    a, b = runs(case, 1), runs(case, 2)
+    worst = {}
+    for name, (x, y) in {**{f"fields.{k}": (v, fields(b)[k]) for k, v in fields(a).items()},
+                         **{f"history.{k}": (v, _columns(b)[k]) for k, v in _columns(a).items()}}.items():
+        assert x.shape == y.shape, name
+        assert (np.isnan(x) == np.isnan(y)).all(), name
+        ok = ~np.isnan(x)
+        scale = max(np.abs(x[ok]).max() if ok.any() else 0.0, 1e-300)
+        worst[name] = float(np.abs(x[ok] - y[ok]).max() / scale) if ok.any() else 0.0
+    bad = {k: v for k, v in worst.items() if v > RTOL}
+    assert not bad, f"1 vs 2 threads differ beyond {RTOL:g} (relative to each array's max): {bad}"
