@@ -98,34 +98,9 @@ def main():
         "| " + " | ".join(f"![](validation/cutting/m3_{t:03d}_damage_zoom.png)" for t in s3) + " |",
         "",
     ]
-    # 2. eight angles, horizon 4 dx, study and calibrated constants (Dask sweep)
-    angles = [0, 30, 45, 60, 90, 120, 135, 150]
-    forms = ["study"] if a.skip_calibrated else ["study", "calibrated"]
-    tables = {}
-    for form in forms:
-        cfgs = [cfg(fiber_angle_deg=t, n=n, steps=steps, horizon_factor=4.0, bond_constants=form) for t in angles]
-        tables[form] = run_sweep(cfgs, OUT / f"m4_{form}", workers=1, threads_per_worker=2)
-        for p in ("sweep_forces.png", "sweep_damage_depth.png"):
-            if (OUT / f"m4_{form}" / p).exists():
-                shutil.copy(OUT / f"m4_{form}" / p, PICS / f"m4_{form}_{p}")
-    lines += ["## 2. Horizon 4 dx: eight fibre angles (study Fig. 13), study vs calibrated constants", "", "Made by `perilam.sweep.run_sweep` (Dask, one worker of 2 threads).", ""]
-    head = "| fibre angle (deg) | " + " | ".join(f"F_c {f} (N) | F_t {f} (N) | depth {f} (mm)" for f in forms) + " |"
-    lines += [head, "|" + "---|" * (1 + 3 * len(forms))]
-    for i, t in enumerate(angles):
-        row = [str(t)]
-        for f in forms:
-            tb = tables[f]
-            k = list(tb["fiber_angle_deg"]).index(t)
-            row += [fmt(tb["mean_cutting_force_N"][k]), fmt(tb["mean_thrust_force_N"][k]), fmt(tb["damage_depth_mm"][k])]
-        lines.append("| " + " | ".join(row) + " |")
-    lines += ["", " ".join(f"![](validation/cutting/m4_{f}_sweep_forces.png) ![](validation/cutting/m4_{f}_sweep_damage_depth.png)" for f in forms), ""]
-    for i, t in enumerate(angles):
-        src = OUT / "m4_study" / f"angle_{t:03d}" / "damage_zoom.png"
-        if src.exists():
-            shutil.copy(src, PICS / f"m4_{t:03d}_damage_zoom.png")
-    lines += ["| " + " | ".join(f"{t} deg" for t in angles) + " |", "|" + "---|" * len(angles), "| " + " | ".join(f"![](validation/cutting/m4_{t:03d}_damage_zoom.png)" for t in angles) + " |", ""]
+    DOC.write_text("\n".join(lines) + "\n")
     # 3. grid convergence at 90 deg
-    lines += ["## 3. Grid convergence of F_c at 90 deg (horizon 3 dx)", "", "| n | dx (mm) | mean F_c (N) | mean F_t (N) | damage depth (mm) | change of F_c vs previous |", "|---|---|---|---|---|---|"]
+    lines += ["## 2. Grid convergence of F_c at 90 deg (horizon 3 dx)", "", "| n | dx (mm) | mean F_c (N) | mean F_t (N) | damage depth (mm) | change of F_c vs previous |", "|---|---|---|---|---|---|"]
     prev = None
     for nn in ((30, 40, 60) if a.quick else (150, 200, 300)):
         s = s3[90] if nn == n else run(cfg(fiber_angle_deg=90, n=nn, steps=steps, horizon_factor=3.0), OUT / f"conv_n{nn}")
@@ -133,6 +108,37 @@ def main():
         lines.append(f"| {nn} | {8 / nn:.4f} | {fmt(s['mean_cutting_force_N'])} | {fmt(s['mean_thrust_force_N'])} | {fmt(s['damage_depth_mm'])} | {ch} |")
         prev = s["mean_cutting_force_N"]
     DOC.write_text("\n".join(lines) + "\n")
+    # 2. eight angles, horizon 4 dx, study and calibrated constants (Dask sweep)
+    angles = [0, 30, 45, 60, 90, 120, 135, 150]
+    head_lines = list(lines)
+    all_forms = ["study"] if a.skip_calibrated else ["study", "calibrated"]
+    tables = {}
+    for upto in range(1, len(all_forms) + 1):
+        forms = all_forms[:upto]
+        lines = list(head_lines)
+        for form in forms:
+            cfgs = [cfg(fiber_angle_deg=t, n=n, steps=steps, horizon_factor=4.0, bond_constants=form) for t in angles]
+            tables[form] = run_sweep(cfgs, OUT / f"m4_{form}", workers=1, threads_per_worker=2)
+            for p in ("sweep_forces.png", "sweep_damage_depth.png"):
+                if (OUT / f"m4_{form}" / p).exists():
+                    shutil.copy(OUT / f"m4_{form}" / p, PICS / f"m4_{form}_{p}")
+        lines += ["## 3. Horizon 4 dx: eight fibre angles (study Fig. 13), study vs calibrated constants", "", "Made by `perilam.sweep.run_sweep` (Dask, one worker of 2 threads).", ""]
+        head = "| fibre angle (deg) | " + " | ".join(f"F_c {f} (N) | F_t {f} (N) | depth {f} (mm)" for f in forms) + " |"
+        lines += [head, "|" + "---|" * (1 + 3 * len(forms))]
+        for i, t in enumerate(angles):
+              row = [str(t)]
+              for f in forms:
+                  tb = tables[f]
+                  k = list(tb["fiber_angle_deg"]).index(t)
+                  row += [fmt(tb["mean_cutting_force_N"][k]), fmt(tb["mean_thrust_force_N"][k]), fmt(tb["damage_depth_mm"][k])]
+              lines.append("| " + " | ".join(row) + " |")
+        lines += ["", " ".join(f"![](validation/cutting/m4_{f}_sweep_forces.png) ![](validation/cutting/m4_{f}_sweep_damage_depth.png)" for f in forms), ""]
+        for i, t in enumerate(angles):
+              src = OUT / "m4_study" / f"angle_{t:03d}" / "damage_zoom.png"
+              if src.exists():
+                  shutil.copy(src, PICS / f"m4_{t:03d}_damage_zoom.png")
+        lines += ["| " + " | ".join(f"{t} deg" for t in angles) + " |", "|" + "---|" * len(angles), "| " + " | ".join(f"![](validation/cutting/m4_{t:03d}_damage_zoom.png)" for t in angles) + " |", ""]
+        DOC.write_text("\n".join(lines) + "\n")
     print(f"wrote {DOC}")
 
 

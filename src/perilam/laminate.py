@@ -413,40 +413,201 @@ def damage_kernel(offsets, weight, intact, damage):
         damage[k] = 1.0 - ok / tot if tot > 0 else 0.0
 
 
+# --- pair kernels: every undirected bond once, forces scattered to both ends ----------
+#
+# Bond k->j and j->k carry the same weights (wd, kb symmetric) and the same stretch, so
+# one evaluation serves both ends: half the arithmetic and half the bond data.  Points
+# are sorted by grid row; rows are grouped in stripes at least one bond reach tall, so a
+# stripe's bonds only touch itself and its two neighbours.  Stripes s = 0, 1, 2 (mod 3)
+# run in three phases, each phase's stripes in parallel: no two threads write one point,
+# and the order in which any point receives its contributions is fixed by the stripes,
+# not by the thread count (same bits with any NUMBA_NUM_THREADS).
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def pair_dilatation_kernel(x, u, poff, pnbr, pwd, pkb, pfail, s_t, s_c, pintact, dd, check_failure, theta, n_broken, stripe_start, phase_ptr, phase_stripes):
+    """theta_k = d delta sum_j G^d s_kj Lambda_kj w_kj over the pair list (MODEL.md
+    "Dilatation"), breaking first every intact bond past its critical stretch (MODEL.md
+    "Failure"); a broken pair keeps its slot with zero weights."""
+    n = len(theta)
+    theta[:] = 0.0
+    tiny = 1e-300
+    # no bond of any class breaks inside (-s_c.min(), s_t.min()): one compare per bond
+    s_lo = -s_c.min()
+    s_hi = s_t.min()
+    for p in range(3):
+        for q in prange(phase_ptr[p + 1] - phase_ptr[p]):
+            st = phase_stripes[phase_ptr[p] + q]
+            for k in range(stripe_start[st], stripe_start[st + 1]):
+                xk0 = x[k, 0]
+                xk1 = x[k, 1]
+                uk0 = u[k, 0]
+                uk1 = u[k, 1]
+                acc = 0.0
+                for b in range(poff[k], poff[k + 1]):
+                    j = pnbr[b]
+                    e0 = x[j, 0] - xk0
+                    e1 = x[j, 1] - xk1
+                    y0 = e0 + u[j, 0] - uk0
+                    y1 = e1 + u[j, 1] - uk1
+                    L0 = np.sqrt(e0 * e0 + e1 * e1)
+                    L = np.sqrt(y0 * y0 + y1 * y1) + tiny
+                    s = (L - L0) / L0
+                    if check_failure and (s > s_hi or s < s_lo):
+                        fc = pfail[b]
+                        if (s > s_t[fc] or s < -s_c[fc]) and pintact[b] != 0:
+                            pintact[b] = 0
+                            pwd[b] = 0.0
+                            pkb[b] = 0.0
+                            n_broken[k] += 1
+                            n_broken[j] += 1
+                    c = pwd[b] * s * (y0 * e0 + y1 * e1) / (L * L0)
+                    acc += c
+                    theta[j] += c
+                theta[k] += acc
+    for k in range(n):
+        theta[k] *= dd
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def pair_force_kernel(x, u, poff, pnbr, pwd, pkb, theta, A, force, stripe_start, phase_ptr, phase_stripes):
+    """Internal force density, N/mm^3 (MODEL.md "Force density", "Equation of motion"):
+    f_kj = [A G^d Lambda/|xi| (theta_k + theta_j) + 2 delta G^b (b_kj + b_jk) s] w y/|y|
+    added to k and subtracted from j (the pair force is antisymmetric)."""
+    force[:, :] = 0.0
+    tiny = 1e-300
+    for p in range(3):
+        for q in prange(phase_ptr[p + 1] - phase_ptr[p]):
+            st = phase_stripes[phase_ptr[p] + q]
+            for k in range(stripe_start[st], stripe_start[st + 1]):
+                xk0 = x[k, 0]
+                xk1 = x[k, 1]
+                uk0 = u[k, 0]
+                uk1 = u[k, 1]
+                thk = theta[k]
+                f0 = 0.0
+                f1 = 0.0
+                for b in range(poff[k], poff[k + 1]):
+                    j = pnbr[b]
+                    e0 = x[j, 0] - xk0
+                    e1 = x[j, 1] - xk1
+                    y0 = e0 + u[j, 0] - uk0
+                    y1 = e1 + u[j, 1] - uk1
+                    L0 = np.sqrt(e0 * e0 + e1 * e1)
+                    L = np.sqrt(y0 * y0 + y1 * y1) + tiny
+                    s = (L - L0) / L0
+                    lam = (y0 * e0 + y1 * e1) / (L * L0)
+                    t = (A * pwd[b] * lam / L0 * (thk + theta[j]) + pkb[b] * s) / L
+                    g0 = t * y0
+                    g1 = t * y1
+                    f0 += g0
+                    f1 += g1
+                    force[j, 0] -= g0
+                    force[j, 1] -= g1
+                force[k, 0] += f0
+                force[k, 1] += f1
+
+
+def pair_layout(system: BondSystem):
+    """The pair list (bonds k->j with j > k) and the stripe colouring, or None where the
+    points are not sorted by grid row or the weights are not symmetric."""
+    own = np.repeat(np.arange(system.n_points, dtype=np.int64), np.diff(system.offsets))
+    nb = system.neighbours
+    up = nb > own
+    y = system.x[:, 1]
+    dx = np.min(np.diff(np.unique(np.round(y, 9)))) if system.n_points > 1 else 1.0
+    row = np.round((y - y.min()) / dx).astype(np.int64)
+    if np.any(np.diff(row) < 0):
+        return None
+    reach = int(np.max(np.abs(row[nb] - row[own]))) if len(nb) else 1
+    rows_per_stripe = max(reach, 1)
+    stripe = row // rows_per_stripe
+    n_stripes = int(stripe.max()) + 1
+    stripe_start = np.searchsorted(stripe, np.arange(n_stripes + 1)).astype(np.int64)
+    phases = [np.arange(p, n_stripes, 3, dtype=np.int64) for p in range(3)]
+    phase_ptr = np.array([0] + list(np.cumsum([len(ph) for ph in phases])), dtype=np.int64)
+    counts = np.bincount(own[up], minlength=system.n_points)
+    poff = np.zeros(system.n_points + 1, dtype=np.int64)
+    np.cumsum(counts, out=poff[1:])
+    return {
+        "up": up,
+        "poff": poff,
+        "pnbr": np.ascontiguousarray(nb[up]),
+        "stripe_start": stripe_start,
+        "phase_ptr": phase_ptr,
+        "phase_stripes": np.concatenate(phases),
+    }
+
+
 class InternalForce:
     """Callable evaluating the internal force density of a BondSystem for displacements u.
 
-    Holds the work arrays so the step loop allocates nothing.  The kernels run on float32
-    copies of the bond weights with broken bonds zeroed (``wd_eff``, ``kb_eff``): half the
-    memory traffic of float64, and sums stay in float64; ``refresh()`` rebuilds them from
-    ``system.intact`` (after a restart)."""
+    Runs the pair kernels (each undirected bond once) on float32 copies of the bond
+    weights with broken bonds zeroed: a third of the memory traffic of the directed
+    float64 arrays, sums in float64.  ``system.intact`` (directed, used by damage,
+    checkpoints and reports) is kept in step by ``sync_intact()``; ``refresh()`` rebuilds
+    the pair arrays from it after a restart.  Where the pair layout does not apply (points
+    not in grid-row order) the directed kernels run instead."""
 
-    def __init__(self, system: BondSystem, failure: bool = True):
+    def __init__(self, system: BondSystem, failure: bool = True, pairs: bool = True):
         self.s = system
         self.failure = failure
         self.theta = np.zeros(system.n_points)
         self.n_broken = np.zeros(system.n_points, dtype=np.int64)
+        self.rev = None
+        self.layout = pair_layout(system) if pairs else None
+        if self.layout is not None:
+            own = np.repeat(np.arange(system.n_points), np.diff(system.offsets))
+            self.rev = np.lexsort((own, system.neighbours))  # reverse bond of each directed bond
+            if not (np.allclose(system.kb, system.kb[self.rev], rtol=1e-9, atol=0) and np.allclose(system.wd, system.wd[self.rev], rtol=1e-9, atol=0)):
+                self.layout = None
         self.refresh()
 
     def refresh(self) -> None:
         s = self.s
         ok = s.intact != 0
-        self.wd_eff = np.where(ok, s.wd, 0.0).astype(np.float32)
-        self.kb_eff = np.where(ok, s.kb, 0.0).astype(np.float32)
+        if self.layout is None:
+            self.wd_eff = np.where(ok, s.wd, 0.0).astype(np.float32)
+            self.kb_eff = np.where(ok, s.kb, 0.0).astype(np.float32)
+            return
+        up = self.layout["up"]
+        pok = ok[up] & ok[self.rev][up]
+        self.p_intact = pok.astype(np.uint8)
+        self.p_wd = np.where(pok, s.wd[up], 0.0).astype(np.float32)
+        self.p_kb = np.where(pok, s.kb[up], 0.0).astype(np.float32)
+        self.p_fail = np.ascontiguousarray(s.fail_class[up])
+
+    def sync_intact(self) -> None:
+        """Write the pair list's intact flags back to the directed ``system.intact``."""
+        if self.layout is None:
+            return
+        up = self.layout["up"]
+        idx = np.flatnonzero(up)
+        self.s.intact[idx] = self.p_intact
+        self.s.intact[self.rev[idx]] = self.p_intact
 
     def __call__(self, u: np.ndarray, out: np.ndarray) -> None:
         s = self.s
-        dilatation_kernel(
-            s.x, u, s.offsets, s.neighbours, self.wd_eff, self.kb_eff, s.fail_class, s.s_tension, s.s_compression,
-            s.intact, s.dd, self.failure, self.theta, self.n_broken,
+        if self.layout is None:
+            dilatation_kernel(
+                s.x, u, s.offsets, s.neighbours, self.wd_eff, self.kb_eff, s.fail_class, s.s_tension, s.s_compression,
+                s.intact, s.dd, self.failure, self.theta, self.n_broken,
+            )
+            force_kernel(s.x, u, s.offsets, s.neighbours, self.wd_eff, self.kb_eff, self.theta, s.A, out)
+            return
+        L = self.layout
+        pair_dilatation_kernel(
+            s.x, u, L["poff"], L["pnbr"], self.p_wd, self.p_kb, self.p_fail, s.s_tension, s.s_compression,
+            self.p_intact, s.dd, self.failure, self.theta, self.n_broken, L["stripe_start"], L["phase_ptr"], L["phase_stripes"],
         )
-        force_kernel(s.x, u, s.offsets, s.neighbours, self.wd_eff, self.kb_eff, self.theta, s.A, out)
+        pair_force_kernel(s.x, u, L["poff"], L["pnbr"], self.p_wd, self.p_kb, self.theta, s.A, out, L["stripe_start"], L["phase_ptr"], L["phase_stripes"])
 
     def broken_bonds(self) -> int:
         """Directed bonds broken so far (each bond counted at both ends)."""
         return int(self.n_broken.sum())
 
     def damage(self) -> np.ndarray:
+        self.sync_intact()
         out = np.empty(self.s.n_points)
         damage_kernel(self.s.offsets, self.s.weight, self.s.intact, out)
         return out

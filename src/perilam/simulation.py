@@ -64,6 +64,7 @@ class Simulation:
 
     # -- snapshots of everything that changes, for fault recovery and checkpoints
     def snapshot(self) -> dict:
+        self.internal.sync_intact()  # the pair kernels keep their own flags
         snap = {
             "u": self.state.u.copy(),
             "v": self.state.v.copy(),
