@@ -102,7 +102,7 @@ def main():
     # 3. grid convergence at 90 deg
     lines += ["## 2. Grid convergence of F_c at 90 deg (horizon 3 dx)", "", "| n | dx (mm) | mean F_c (N) | mean F_t (N) | damage depth (mm) | change of F_c vs previous |", "|---|---|---|---|---|---|"]
     prev = None
-    for nn in ((30, 40, 60) if a.quick else (150, 200, 300)):
+    for nn in ((45, 52, 60) if a.quick else (150, 200, 300)):
         s = s3[90] if nn == n else run(cfg(fiber_angle_deg=90, n=nn, steps=steps, horizon_factor=3.0), OUT / f"conv_n{nn}")
         ch = "-" if prev is None else f"{100 * (s['mean_cutting_force_N'] - prev) / prev:+.1f} %"
         lines.append(f"| {nn} | {8 / nn:.4f} | {fmt(s['mean_cutting_force_N'])} | {fmt(s['mean_thrust_force_N'])} | {fmt(s['damage_depth_mm'])} | {ch} |")
