@@ -1,3 +1,7 @@
 import os
 
 os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(os.path.dirname(__file__), "..", ".numba_cache"))
+# One numba thread for in-process tests: the suite is many small runs, where the barrier
+# cost of parallel regions outweighs the work (badly so on a loaded machine); tests that
+# need two threads start subprocesses with NUMBA_NUM_THREADS set explicitly.
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
