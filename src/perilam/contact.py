@@ -129,10 +129,53 @@ class CellGrid:
         return cls(origin, cell, shape, start, np.ascontiguousarray(pts[order]))
 
 
+@njit(cache=True)
+def penetration(p0, p1, wedge):
+    """Depth (mm) of a point inside the rigid tool and the outward normal there, or
+    depth 0.  ``wedge`` = (apex_x, apex_y, nr_x, nr_y, nc_x, nc_y, r_x, r_y, c_x, c_y,
+    edge radius, rake extent, clearance extent): the wedge eroded by the edge radius
+    (apex and inward face normals), then dilated by it; truncated at the extents of the
+    tool's point layers along its faces."""
+    ax, ay, nrx, nry, ncx, ncy, rx, ry, cx, cy, re, ext_r, ext_c = wedge
+    if p0 * rx + p1 * ry > ext_r or p0 * cx + p1 * cy > ext_c:
+        return 0.0, 0.0, 0.0
+    q0 = p0 - ax
+    q1 = p1 - ay
+    dr = q0 * nrx + q1 * nry
+    dc = q0 * ncx + q1 * ncy
+    if dr >= 0.0 and dc >= 0.0:  # inside the eroded wedge: out through the nearer face
+        if dr < dc:
+            return re + dr, -nrx, -nry
+        return re + dc, -ncx, -ncy
+    if re <= 0.0:
+        return 0.0, 0.0, 0.0
+    # outside the eroded wedge: nearest point on its boundary rays, inside if within re
+    best = 1e300
+    n0 = 0.0
+    n1 = 0.0
+    for (ux, uy) in ((rx, ry), (cx, cy)):
+        t = max(q0 * ux + q1 * uy, 0.0)
+        w0 = q0 - t * ux
+        w1 = q1 - t * uy
+        d = np.sqrt(w0 * w0 + w1 * w1)
+        if d < best:
+            best = d
+            n0 = w0
+            n1 = w1
+    if best >= re or best == 0.0:
+        return 0.0, 0.0, 0.0
+    return re - best, n0 / best, n1 / best
+
+
 @njit(parallel=True, cache=True)
-def contact_kernel(x, u, v, active, tip, tool_v, grid_origin, cell, nx, ny, start, tpts, r_sh, c_sh, vol_tool, mu, slip, force, out):
+def contact_kernel(x, u, v, active, tip, tool_v, grid_origin, cell, nx, ny, start, tpts, r_sh, c_sh, vol_tool, mu, slip, wedge, force, out):
     """Add short-range tool forces to force density (MODEL.md contact formula) and
-    return the total force on the tool in out[k] per point (N/mm^3, to be summed * V)."""
+    return the total force on the tool in out[k] per point (N/mm^3, to be summed * V).
+
+    A workpiece point found inside the rigid tool is pushed back out along the nearer
+    face normal with c_sh V_tool (1 + depth / r_sh): the point-point forces are bounded
+    (at most c_sh V_tool per tool point), so without this a hard-driven point can pass
+    through the tool's layers (docs/model.md, decision 8)."""
     n = x.shape[0]
     for k in prange(n):
         out[k, 0] = 0.0
@@ -148,6 +191,11 @@ def contact_kernel(x, u, v, active, tip, tool_v, grid_origin, cell, nx, ny, star
             continue
         f0 = 0.0
         f1 = 0.0
+        depth, o0, o1 = penetration(p0, p1, wedge)
+        if depth > 0.0:
+            fw = c_sh * vol_tool * (1.0 + depth / r_sh)
+            f0 += fw * o0
+            f1 += fw * o1
         for a in range(max(ci - 1, 0), min(ci + 2, nx)):
             for b in range(max(cj - 1, 0), min(cj + 2, ny)):
                 c = a * ny + b
@@ -192,6 +240,14 @@ class ToolContact:
         self.slip = 1e-3 * dx
         self.tip = np.zeros(2)
         self.velocity = np.zeros(2)
+        g = geometry
+        apex = g.eroded_apex(g.edge_radius)
+        (nr, nc), r, c = g.normals, g.rake_dir, g.clearance_dir
+        self.wedge = (
+            float(apex[0]), float(apex[1]), float(nr[0]), float(nr[1]), float(nc[0]), float(nc[1]),
+            float(r[0]), float(r[1]), float(c[0]), float(c[1]), float(g.edge_radius),
+            float((self.local @ r).max()), float((self.local @ c).max()),
+        )
 
     def max_neighbours(self) -> int:
         """Most tool points within r_sh of any tool point: a bound for the ADR density."""
@@ -202,13 +258,14 @@ class ToolContact:
 
     def stiffness_bound(self) -> float:
         """Per-point bound of the contact stiffness, N/mm^3 per mm (Gershgorin, x2)."""
-        return 2.0 * (self.max_neighbours() + 1) * self.c_sh * self.vol / self.r_sh * (1.0 + self.mu)
+        # tool points in range plus the penetration penalty (slope c_sh V / r_sh)
+        return 2.0 * (self.max_neighbours() + 2) * self.c_sh * self.vol / self.r_sh * (1.0 + self.mu)
 
     def apply(self, x, u, v, active, force, scratch) -> np.ndarray:
         g = self.grid
         contact_kernel(
             x, u, v, active, self.tip, self.velocity, g.origin, g.cell, g.shape[0], g.shape[1], g.start, g.points,
-            self.r_sh, self.c_sh, self.vol, self.mu, self.slip, force, scratch,
+            self.r_sh, self.c_sh, self.vol, self.mu, self.slip, self.wedge, force, scratch,
         )
         return scratch
 

@@ -35,7 +35,12 @@ class Family:
 
     @property
     def direction(self) -> np.ndarray:
-        return self.xi / self.length[:, None]
+        """Unit bond vectors (nb, 2), computed once and kept (setup uses them often)."""
+        d = self.__dict__.get("_direction")
+        if d is None:
+            d = self.xi / self.length[:, None]
+            self.__dict__["_direction"] = d
+        return d
 
     def reverse(self) -> np.ndarray:
         """Index of the bond j->i for every bond i->j.
@@ -57,10 +62,15 @@ def build_family(x: np.ndarray, horizon: float, dx: float, partial: bool = True)
     reach = horizon + 0.5 * dx if partial else horizon * (1 + 1e-9)
     tree = cKDTree(x)
     pairs = tree.query_pairs(reach, output_type="ndarray")
-    i = np.concatenate([pairs[:, 0], pairs[:, 1]])
-    j = np.concatenate([pairs[:, 1], pairs[:, 0]])
-    order = np.lexsort((j, i))
-    i, j = i[order].astype(np.int32), j[order].astype(np.int32)
+    P, N = len(pairs), len(x)
+    i = np.empty(2 * P, dtype=np.int32)
+    j = np.empty(2 * P, dtype=np.int32)
+    i[:P], i[P:] = pairs[:, 0], pairs[:, 1]
+    j[:P], j[P:] = pairs[:, 1], pairs[:, 0]
+    del pairs
+    order = np.argsort(i.astype(np.int64) * N + j, kind="stable")  # by (owner, neighbour)
+    i, j = i[order], j[order]
+    del order
     xi = x[j] - x[i]
     length = np.hypot(xi[:, 0], xi[:, 1])
     if partial:

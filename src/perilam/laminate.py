@@ -212,22 +212,24 @@ def surface_correction(material, body: Body, fam: Family, b: np.ndarray, c: Lami
     N = body.n_points
     Qb = material.Qbar(phi)
     w = fam.volume_fraction * body.volume
-    g = strain_projector(fam.direction)
+    direction = fam.direction
     dd = c.d * c.horizon
     eps0 = CORRECTION_STRAIN
     factors = {}
+    blw = b * fam.length * w  # per-bond energy weight, one temporary for both axes
     for comp, axis in ((0, "x"), (1, "y")):
-        s = eps0 * g[:, comp]
+        s = eps0 * direction[:, comp] ** 2  # stretch of each bond under eps0 along the axis
         theta = dd * np.bincount(fam.owner, weights=w * s, minlength=N)
-        wbond = c.horizon * np.bincount(fam.owner, weights=b * s * s * fam.length * w, minlength=N)
+        wbond = c.horizon * np.bincount(fam.owner, weights=blw * s * s, minlength=N)
         target = (0.5 * Qb[comp, comp] - c.a) * eps0**2
         with np.errstate(divide="ignore", invalid="ignore"):
             Dk = np.where(theta > 0, eps0 / theta, 1.0)
             Sk = np.where(wbond > 0, target / wbond, 1.0)
         factors["dilatation_" + axis] = Dk
         factors["energy_" + axis] = Sk
+        del s
+    del blw
     i, j = fam.owner, fam.neighbours
-    direction = fam.direction
     Gd = ellipse_rule(
         0.5 * (factors["dilatation_x"][i] + factors["dilatation_x"][j]),
         0.5 * (factors["dilatation_y"][i] + factors["dilatation_y"][j]),
@@ -262,8 +264,8 @@ def build_bond_system(
     else:
         Gd = Gb = np.ones(fam.n_bonds)
         factors = {}
-    b_rev = b[fam.reverse()]
-    kb = 2.0 * c.horizon * Gb * (b + b_rev) * w
+    rev = fam.reverse()
+    kb = 2.0 * c.horizon * Gb * (b + b[rev]) * w
     crit = material.critical_stretch()
     s_t = np.array([crit["matrix"][0], crit["fibre"][0], np.inf])
     s_c = np.array([crit["matrix"][1], crit["fibre"][1], np.inf])
@@ -290,6 +292,7 @@ def build_bond_system(
         point_factors=factors,
     )
     system.bond_energy_coeff = c.horizon * Gb * b * w * fam.length  # for point_stiffness
+    system.reverse = rev.astype(np.int32)  # bond j->k of each bond k->j
     return system
 
 
@@ -309,16 +312,34 @@ def fictitious_density(system: BondSystem, extra: float = 0.0) -> np.ndarray:
     at most 2 sqrt2 (SB_k + SB_j) with SB_k = dd sum |wd|/|xi|.  ``extra`` adds a
     per-point stiffness (contact), N/mm^3 per mm.
     """
-    own, nb = np.repeat(np.arange(system.n_points), np.diff(system.offsets)), system.neighbours
-    xi = system.x[nb] - system.x[own]
-    L0 = np.hypot(xi[:, 0], xi[:, 1])
-    N = system.n_points
-    SB = system.dd * np.bincount(own, weights=np.abs(system.wd) / L0, minlength=N)
-    bond = (1.0 + np.sqrt(2.0)) * np.bincount(own, weights=np.abs(system.kb) / L0, minlength=N)
-    dil = 2.0 * np.sqrt(2.0) * np.bincount(
-        own, weights=np.abs(system.A * system.wd) / L0 * (SB[own] + SB[nb]), minlength=N
-    )
-    return 0.25 * (bond + dil + extra)
+    return _fictitious_density(system.x, system.offsets, system.neighbours, system.wd, system.kb, system.A, system.dd, float(extra))
+
+
+@njit(cache=True)
+def _fictitious_density(x, offsets, neighbours, wd, kb, A, dd, extra):
+    """The bound of ``fictitious_density`` in two passes over the bonds, no temporaries."""
+    n = len(offsets) - 1
+    SB = np.zeros(n)
+    for k in range(n):
+        acc = 0.0
+        for b in range(offsets[k], offsets[k + 1]):
+            j = neighbours[b]
+            L0 = np.sqrt((x[j, 0] - x[k, 0]) ** 2 + (x[j, 1] - x[k, 1]) ** 2)
+            acc += abs(wd[b]) / L0
+        SB[k] = dd * acc
+    lam = np.empty(n)
+    c_bond = 1.0 + np.sqrt(2.0)
+    c_dil = 2.0 * np.sqrt(2.0)
+    for k in range(n):
+        bond = 0.0
+        dil = 0.0
+        for b in range(offsets[k], offsets[k + 1]):
+            j = neighbours[b]
+            L0 = np.sqrt((x[j, 0] - x[k, 0]) ** 2 + (x[j, 1] - x[k, 1]) ** 2)
+            bond += abs(kb[b]) / L0
+            dil += abs(A * wd[b]) / L0 * (SB[k] + SB[j])
+        lam[k] = 0.25 * (c_bond * bond + c_dil * dil + extra)
+    return lam
 
 
 # --------------------------------------------------------------------------- kernels
@@ -508,31 +529,46 @@ def pair_force_kernel(x, u, poff, pnbr, pwd, pkb, theta, A, force, stripe_start,
                 force[k, 1] += f1
 
 
+@njit(cache=True)
+def _pair_counts(offsets, neighbours, row):
+    """Pairs (j > k) per point and the largest row distance of a bond, no temporaries."""
+    n = len(offsets) - 1
+    counts = np.zeros(n, dtype=np.int64)
+    reach = 0
+    for k in range(n):
+        for b in range(offsets[k], offsets[k + 1]):
+            j = neighbours[b]
+            if j > k:
+                counts[k] += 1
+            d = abs(row[j] - row[k])
+            if d > reach:
+                reach = d
+    return counts, reach
+
+
 def pair_layout(system: BondSystem):
     """The pair list (bonds k->j with j > k) and the stripe colouring, or None where the
-    points are not sorted by grid row or the weights are not symmetric."""
-    own = np.repeat(np.arange(system.n_points, dtype=np.int64), np.diff(system.offsets))
-    nb = system.neighbours
-    up = nb > own
+    points are not sorted by grid row."""
     y = system.x[:, 1]
     dx = np.min(np.diff(np.unique(np.round(y, 9)))) if system.n_points > 1 else 1.0
     row = np.round((y - y.min()) / dx).astype(np.int64)
     if np.any(np.diff(row) < 0):
         return None
-    reach = int(np.max(np.abs(row[nb] - row[own]))) if len(nb) else 1
-    rows_per_stripe = max(reach, 1)
-    stripe = row // rows_per_stripe
+    counts, reach = _pair_counts(system.offsets, system.neighbours, row)
+    stripe = row // max(int(reach), 1)
     n_stripes = int(stripe.max()) + 1
     stripe_start = np.searchsorted(stripe, np.arange(n_stripes + 1)).astype(np.int64)
     phases = [np.arange(p, n_stripes, 3, dtype=np.int64) for p in range(3)]
     phase_ptr = np.array([0] + list(np.cumsum([len(ph) for ph in phases])), dtype=np.int64)
-    counts = np.bincount(own[up], minlength=system.n_points)
     poff = np.zeros(system.n_points + 1, dtype=np.int64)
     np.cumsum(counts, out=poff[1:])
+    own = np.repeat(np.arange(system.n_points, dtype=np.int32), np.diff(system.offsets))
+    up = system.neighbours > own
+    del own
     return {
         "up": up,
         "poff": poff,
-        "pnbr": np.ascontiguousarray(nb[up]),
+        "pnbr": np.ascontiguousarray(system.neighbours[up]),
         "stripe_start": stripe_start,
         "phase_ptr": phase_ptr,
         "phase_stripes": np.concatenate(phases),
@@ -557,8 +593,7 @@ class InternalForce:
         self.rev = None
         self.layout = pair_layout(system) if pairs else None
         if self.layout is not None:
-            own = np.repeat(np.arange(system.n_points), np.diff(system.offsets))
-            self.rev = np.lexsort((own, system.neighbours))  # reverse bond of each directed bond
+            self.rev = system.reverse  # bond j->k of each bond k->j
             if not (np.allclose(system.kb, system.kb[self.rev], rtol=1e-9, atol=0) and np.allclose(system.wd, system.wd[self.rev], rtol=1e-9, atol=0)):
                 self.layout = None
         self.refresh()

@@ -28,7 +28,8 @@ def _marker_size(fig, ax, x, y, dx):
     bbox = ax.get_window_extent()
     span = max(np.ptp(x), np.ptp(y), dx) + dx
     px_per_mm = min(bbox.width, bbox.height) / span
-    size_pt = dx * px_per_mm * 72.0 / fig.dpi
+    # 1.25: the colorbar added afterwards shrinks the axes; slight overlap hides no data
+    size_pt = 1.25 * dx * px_per_mm * 72.0 / fig.dpi
     return max(size_pt**2, 0.05)
 
 

@@ -66,3 +66,18 @@ def test_coulomb_friction_opposes_sliding_with_mu_times_the_normal_force():
     assert tangential @ c < 0  # opposes the sliding
     # mu times the normal force, up to the spread of the few tool points' normals
     assert np.linalg.norm(tangential) == pytest.approx(0.3 * np.linalg.norm(normal), rel=0.05)
+
+
+@pytest.mark.parametrize("r_e", [0.0, 0.05])
+def test_a_point_inside_the_rigid_tool_is_pushed_out_through_the_nearer_face(r_e):
+    g = ToolGeometry(25.0, 20.0, r_e)
+    tool = ToolContact(g, dx=0.02, thickness=1.0, r_sh=0.02, c_sh=1.0e6, rake_length=0.6, clearance_length=0.4, layers=1)
+    nr, nc = g.normals
+    # deep inside, nearer the rake face (0.1 in from the rake face, further from the other)
+    p = 0.45 * g.rake_dir + 0.1 * nr
+    assert g.distance_outside(p[None, :])[0] == 0.0
+    x = p[None, :].copy()
+    f, s = np.zeros_like(x), np.zeros_like(x)
+    tool.apply(x, np.zeros_like(x), np.zeros_like(x), np.ones(1, bool), f, s)
+    assert f[0] @ (-nr) > 0.9 * np.linalg.norm(f[0])  # out through the rake face
+    assert np.linalg.norm(f[0]) >= 1.0e6 * 0.02**2 * (1 + 0.1 / 0.02) * 0.999

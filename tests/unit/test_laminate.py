@@ -53,3 +53,28 @@ def test_interior_stiffness_on_grid_axes_matches_laminate_theory(phi_deg):
     assert C[k][1, 1] == pytest.approx(Q[1, 1], rel=0.01)
     assert C[k][2, 2] == pytest.approx(Q[2, 2], rel=0.05)
     assert abs(C[k][0, 2]) < 1e-6 * Q.max() and abs(C[k][1, 2]) < 1e-6 * Q.max()
+
+
+def test_pair_kernels_match_the_directed_kernels_including_failure():
+    """The pair kernels (each undirected bond once, scattered to both ends) must give the
+    directed reference kernels' dilatation, force and broken bonds, to round-off."""
+    from perilam.laminate import InternalForce
+
+    body, fam, s = _system(Lamina(), np.radians(30), m=3.0, n=30)
+    rng = np.random.default_rng(1)
+    u = rng.normal(scale=3e-3, size=(s.n_points, 2))  # breaks some bonds
+    intact0 = s.intact.copy()
+    ref = InternalForce(s, failure=True, pairs=False)
+    F_ref = np.zeros_like(u)
+    ref(u, F_ref)
+    intact_ref = s.intact.copy()
+    s.intact[:] = intact0
+    pair = InternalForce(s, failure=True)
+    assert pair.layout is not None
+    F = np.zeros_like(u)
+    pair(u, F)
+    pair.sync_intact()
+    assert ref.broken_bonds() == pair.broken_bonds() > 0
+    np.testing.assert_array_equal(s.intact, intact_ref)
+    np.testing.assert_allclose(pair.theta, ref.theta, rtol=0, atol=1e-12 * np.abs(ref.theta).max())
+    np.testing.assert_allclose(F, F_ref, rtol=0, atol=1e-9 * np.abs(F_ref).max())

@@ -20,6 +20,7 @@ def assemble(material, body: Body, horizon_factor: float, phi: float, tolerance_
         from ..calibration import calibrate  # optional formulation (issue: any fibre angle)
 
         calibrate(system, fam, material, phi)
+    fam.__dict__.pop("_direction", None)  # setup is done: free the cached unit vectors
     return fam, system
 
 
