@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent
-SCRIPTS = ["validation_tension.py", "anisotropy_table.py", "validation_cutting.py"]
+SCRIPTS = ["validation_tension.py", "anisotropy_table.py", "validation_cutting.py", "quasistatic_cutting.py"]
 
 
 def main() -> int:

@@ -110,7 +110,7 @@ def crack_direction(x, dmg, threshold=0.35, radius=3 * 0.5 * D, reach=3.0):
 
 def elastic_case(angle, hole, args, out, rows, pics):
     t0 = time.perf_counter()
-    case = TensionCase(fiber_angle_deg=angle, nx=args.nx, ny=2 * args.nx, hole_diameter=hole, grip_displacement=U_ELASTIC,
+    case = TensionCase(fiber_angle_deg=angle, nx=args.nx, ny=2 * args.nx, hole_diameter=hole, grip_displacement=U_ELASTIC, bond_constants="study",
                        steps=args.steps, failure=False)
     sim = build_tension(case)
     sim.run(progress=False)
@@ -159,7 +159,7 @@ def elastic_case(angle, hole, args, out, rows, pics):
 
 def damage_case(angle, args, out, rows, pics):
     t0 = time.perf_counter()
-    case = TensionCase(fiber_angle_deg=angle, nx=args.nx, ny=2 * args.nx, hole_diameter=D, grip_displacement=U_DAMAGE[angle],
+    case = TensionCase(fiber_angle_deg=angle, nx=args.nx, ny=2 * args.nx, hole_diameter=D, grip_displacement=U_DAMAGE[angle], bond_constants="study",
                        increments=args.increments, steps=args.damage_steps, failure=True)
     sim = build_tension(case)
     sim.run(progress=False)

@@ -41,7 +41,7 @@ def _common_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps", dest="steps", type=int, default=S, help="solver steps")
     p.add_argument("--no-failure", dest="failure", action="store_false", default=S, help="elastic run, no bond breaks")
     p.add_argument("--no-surface-correction", dest="surface_correction", action="store_false", default=S)
-    p.add_argument("--bond-constants", dest="bond_constants", choices=["study", "calibrated"], default=S)
+    p.add_argument("--bond-constants", dest="bond_constants", choices=["study", "calibrated"], default=S, help="calibrated (default: laminate-theory stiffness at any angle) or study (reproduces the study)")
     p.add_argument("--solver", dest="solver", choices=["adr", "verlet"], default=S)
     p.add_argument("--material", dest="material_kind", choices=["lamina", "isotropic"], default=S)
     p.add_argument("--checkpoint-every", dest="checkpoint_every", type=int, default=S, help="steps between checkpoints")

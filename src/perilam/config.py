@@ -92,7 +92,9 @@ class _Common(_Strict):
     horizon_factor: float = Field(3.0, ge=1.0, le=8.0, description="delta / dx")
     tolerance_deg: float = Field(5.0, gt=0, lt=45, description="fibre/matrix bond angle tolerance, deg (< 45 so that no bond is both)")
     surface_correction: bool = True
-    bond_constants: Literal["study", "calibrated"] = "study"
+    # the default is chosen by measurement (docs/anisotropy.md): calibrated constants meet
+    # the FEM criteria at every fibre angle, the study's only on the grid axes
+    bond_constants: Literal["study", "calibrated"] = "calibrated"
     solver: Literal["adr", "verlet"] = "adr"
     failure: bool = True
     material: _MaterialOrLamina = Field(default_factory=LaminaConfig)

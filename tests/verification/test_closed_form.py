@@ -61,7 +61,7 @@ def uniaxial(nx: int, steps: int):
     """Sliding grips, no hole: E from reaction/(W h) over the interior slope of u_y, nu from
     the interior slope of u_x (points more than delta + dx from every edge)."""
     mat = Isotropic(E=E0, nu=NU0)
-    sim = build_tension(TensionCase(width=W, length=L, nx=nx, ny=2 * nx, hole_diameter=0.0, grip="sliding",
+    sim = build_tension(TensionCase(width=W, length=L, nx=nx, ny=2 * nx, hole_diameter=0.0, grip="sliding", bond_constants="study",
                                     grip_displacement=U, steps=steps, failure=False, material=mat))
     sim.run(progress=False)
     x, u, mtl = sim.body.x, sim.state.u, sim.body.is_material
@@ -134,7 +134,7 @@ def test_uniform_strain_zero_interior_force(material, angle, surface_correction)
     corrected bond constants average both ends' factors.  Zero means round-off, < 1e-9 of
     the force-density scale |Qbar eps| / dx.  (Points only one horizon in do carry a
     force, up to ~30 % of that scale with the correction on: the surface effect.)"""
-    sim = build_tension(TensionCase(fiber_angle_deg=angle, width=20.0, length=40.0, nx=40, ny=80, hole_diameter=6.0,
+    sim = build_tension(TensionCase(fiber_angle_deg=angle, width=20.0, length=40.0, nx=40, ny=80, hole_diameter=6.0, bond_constants="study",
                                     steps=10, failure=False, surface_correction=surface_correction, material=material))
     ring = _interior_rings(sim)
     inner = ring[2] if surface_correction else ring[1]

@@ -55,7 +55,7 @@ def one_numba_thread():
 @functools.lru_cache(maxsize=None)
 def pd_run(angle: float, hole: float):
     sim = build_tension(
-        TensionCase(fiber_angle_deg=angle, width=W, length=L, thickness=H, nx=NX, ny=NY, hole_diameter=hole,
+        TensionCase(fiber_angle_deg=angle, width=W, length=L, thickness=H, nx=NX, ny=NY, hole_diameter=hole, bond_constants="study",
                     grip_displacement=U, steps=STEPS, failure=False)
     )
     sim.run(progress=False)

@@ -64,7 +64,7 @@ class CuttingCase:
     substeps: int = 1
     failure: bool = True
     surface_correction: bool = True
-    bond_constants: str = "study"
+    bond_constants: str = "calibrated"
     solver: str = "adr"
     material: object = field(default_factory=Lamina)
 

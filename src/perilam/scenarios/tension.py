@@ -45,7 +45,7 @@ class TensionCase:
     steps: int = 2000
     failure: bool = True
     surface_correction: bool = True
-    bond_constants: str = "study"
+    bond_constants: str = "calibrated"
     solver: str = "adr"
     material: object = field(default_factory=Lamina)
 
