@@ -37,7 +37,7 @@ def main():
     ]
     for a in (0, 45, 90, 135):
         for sub in (400, 1):
-            cfg = perilam.CuttingConfig(width=2.0, height=2.0, n=50, fiber_angle_deg=a, cut_length=0.6, steps=24000, substeps=sub, output={"progress": False, "vtu": False})
+            cfg = perilam.CuttingConfig(width=2.0, height=2.0, n=50, fiber_angle_deg=a, cut_length=0.6, steps=24000, substeps=sub, bond_constants="study", output={"progress": False, "vtu": False})
             s = perilam.run(cfg, out=OUT / f"angle_{a:03d}_sub{sub}").summary
             lines.append(
                 f"| {a} | {sub} | {s['mean_cutting_force_N']:.3g} | {s['mean_thrust_force_N']:.3g} | {s['equilibrium_imbalance']:.2f} | "
