@@ -593,7 +593,12 @@ class InternalForce:
         self.rev = None
         self.layout = pair_layout(system) if pairs else None
         if self.layout is not None:
-            self.rev = system.reverse  # bond j->k of each bond k->j
+            rev = getattr(system, "reverse", None)
+            if rev is None:
+                own = np.repeat(np.arange(system.n_points, dtype=np.int32), np.diff(system.offsets))
+                rev = np.lexsort((own, system.neighbours)).astype(np.int32)
+            self.rev = rev  # bond j->k of each bond k->j
+            self.up_idx = np.flatnonzero(self.layout["up"])
             if not (np.allclose(system.kb, system.kb[self.rev], rtol=1e-9, atol=0) and np.allclose(system.wd, system.wd[self.rev], rtol=1e-9, atol=0)):
                 self.layout = None
         self.refresh()
@@ -616,8 +621,7 @@ class InternalForce:
         """Write the pair list's intact flags back to the directed ``system.intact``."""
         if self.layout is None:
             return
-        up = self.layout["up"]
-        idx = np.flatnonzero(up)
+        idx = self.up_idx
         self.s.intact[idx] = self.p_intact
         self.s.intact[self.rev[idx]] = self.p_intact
 
