@@ -26,12 +26,8 @@ import numpy as np
 from numba import njit, prange
 
 from .body import MATERIAL, Body
+from .failure import critical_stretch_tables, damage_kernel, failure_classes
 from .family import ARBITRARY, FIBRE, MATRIX, Family, bond_kinds, lattice_directions
-
-#: failure classes of a bond (index into the critical-stretch tables)
-FAIL_MATRIX = 0  # matrix and arbitrary bonds: Yt/E2, Yc/E2
-FAIL_FIBRE = 1  # fibre bonds: Xt/E1, Xc/E1
-FAIL_NEVER = 2  # bonds into fictitious layers: the grips/fixture are perfectly bonded
 
 #: uniform strain used to derive the surface-correction factors (MODEL.md)
 CORRECTION_STRAIN = 1.0e-3
@@ -266,14 +262,8 @@ def build_bond_system(
         factors = {}
     rev = fam.reverse()
     kb = 2.0 * c.horizon * Gb * (b + b[rev]) * w
-    crit = material.critical_stretch()
-    s_t = np.array([crit["matrix"][0], crit["fibre"][0], np.inf])
-    s_c = np.array([crit["matrix"][1], crit["fibre"][1], np.inf])
-    fail_class = np.where(kind == FIBRE, FAIL_FIBRE, FAIL_MATRIX).astype(np.int8)
-    # bonds touching a fictitious layer never break: the layers stand for the grips or
-    # fixture, and failing there would be an artefact of the boundary condition
-    boundary = (body.region[fam.owner] != MATERIAL) | (body.region[fam.neighbours] != MATERIAL)
-    fail_class[boundary] = FAIL_NEVER
+    s_t, s_c = critical_stretch_tables(material)
+    fail_class = failure_classes(kind, body.region, fam.owner, fam.neighbours)
     system = BondSystem(
         x=body.x,
         offsets=fam.offsets,
@@ -418,20 +408,6 @@ def force_kernel(x, u, offsets, neighbours, wd, kb, theta, A, force):
             f1 += t * y1
         force[k, 0] = f0
         force[k, 1] = f1
-
-
-@njit(parallel=True, fastmath=True, cache=True)
-def damage_kernel(offsets, weight, intact, damage):
-    """phi_k = 1 - sum(intact w) / sum(w) (MODEL.md "Failure", damage of a point)."""
-    n = len(offsets) - 1
-    for k in prange(n):
-        tot = 0.0
-        ok = 0.0
-        for b in range(offsets[k], offsets[k + 1]):
-            tot += weight[b]
-            if intact[b]:
-                ok += weight[b]
-        damage[k] = 1.0 - ok / tot if tot > 0 else 0.0
 
 
 # --- pair kernels: every undirected bond once, forces scattered to both ends ----------
