@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, prange
 
-from .body import MATERIAL, Body
+from .body import Body
 from .failure import critical_stretch_tables, damage_kernel, failure_classes
 from .family import ARBITRARY, FIBRE, MATRIX, Family, bond_kinds, lattice_directions
 
