@@ -65,6 +65,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--steps", type=int, default=4000)
     ap.add_argument("--angle", type=float, default=90.0, help="fibre angle, deg (default 90)")
     ap.add_argument("--horizon-factor", type=float, default=4.0)
+    ap.add_argument("--bond-constants", default="study", choices=["study", "calibrated"],
+                    help="the study's case uses the study's constants (default); calibrated adds its build memory")
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--stop-after", type=int, default=0,
                     help="time only the first K steps of the case (built with --steps); "
@@ -74,13 +76,13 @@ def main(argv=None) -> dict:
     from perilam.scenarios.cutting import CuttingCase, build_cutting
 
     with Timer() as tw:  # JIT warm-up on the same code path
-        w = build_cutting(CuttingCase(fiber_angle_deg=args.angle, n=40, horizon_factor=args.horizon_factor, steps=5))
+        w = build_cutting(CuttingCase(fiber_angle_deg=args.angle, n=40, horizon_factor=args.horizon_factor, steps=5, bond_constants=args.bond_constants))
         w.run(progress=False)
         del w
     log(f"warm-up (JIT / cache load): {tw.s:.2f} s")
 
     with Timer() as tb:
-        sim = build_cutting(CuttingCase(fiber_angle_deg=args.angle, n=args.n, horizon_factor=args.horizon_factor, steps=args.steps))
+        sim = build_cutting(CuttingCase(fiber_angle_deg=args.angle, n=args.n, horizon_factor=args.horizon_factor, steps=args.steps, bond_constants=args.bond_constants))
     rss_build = peak_rss_mb()
     nb, npts = sim.system.n_bonds, sim.system.n_points
     log(f"build {tb.s:.2f} s: {npts} points, {nb} directed bonds ({nb / npts:.1f}/point), peak RSS {rss_build:.0f} MB")
@@ -96,6 +98,7 @@ def main(argv=None) -> dict:
     full = args.n == 300 and args.steps == 4000 and args.horizon_factor == 4.0 and not K
     fig = {
         "bench": "cutting",
+        "bond_constants": args.bond_constants,
         "n": args.n,
         "horizon_factor": args.horizon_factor,
         "fiber_angle_deg": args.angle,
