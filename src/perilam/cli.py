@@ -230,7 +230,8 @@ def _run(cfg, out: Path, progress: bool, sim=None, resume: bool = False) -> int:
 def _report(s: dict, out) -> None:
     keys = [
         "n_points", "n_bonds", "dx_mm", "horizon_mm", "steps", "wall_time_s", "final_residual",
-        "reaction_force_N", "mean_cutting_force_N", "mean_thrust_force_N", "damage_depth_mm", "broken_bonds",
+        "reaction_force_N", "mean_cutting_force_N", "mean_thrust_force_N", "damage_depth_mm", "equilibrium_imbalance",
+        "points_inside_tool", "broken_bonds",
     ]
     print(f"perilam {s['scenario']}: results in {out}")
     for k in keys:
