@@ -33,6 +33,22 @@ def _marker_size(fig, ax, x, y, dx):
     return max(size_pt**2, 0.05)
 
 
+def _as_image(x, y, value, dx):
+    """(image, extent) when the points sit on a square grid of spacing dx (holes and
+    removed points become blank pixels), else None."""
+    if len(x) == 0:
+        return None
+    i = (x - x.min()) / dx
+    j = (y - y.min()) / dx
+    ii, jj = np.rint(i).astype(np.int64), np.rint(j).astype(np.int64)
+    if np.abs(i - ii).max() > 1e-6 or np.abs(j - jj).max() > 1e-6 or ii.max() * jj.max() > 5e7:
+        return None
+    img = np.full((jj.max() + 1, ii.max() + 1), np.nan)
+    img[jj, ii] = value
+    extent = (x.min() - dx / 2, x.max() + dx / 2, y.min() - dx / 2, y.max() + dx / 2)
+    return img, extent
+
+
 def field_map(path, x, y, value, title, label, dx, cmap="viridis", vmin=None, vmax=None, deformed=None, xlim=None, ylim=None):
     fig, ax = plt.subplots(figsize=(5.5, 5.5 * max(np.ptp(y), 1e-9) / max(np.ptp(x), 1e-9) * 0.9 + 0.6) if xlim is None else (6.5, 5.0))
     px, py = (x, y) if deformed is None else deformed
@@ -45,8 +61,13 @@ def field_map(path, x, y, value, title, label, dx, cmap="viridis", vmin=None, vm
     else:
         ax.set_xlim(np.min(px) - dx, np.max(px) + dx)
         ax.set_ylim(np.min(py) - dx, np.max(py) + dx)
-    s = _marker_size(fig, ax, px if xlim is None else np.array(xlim), py if ylim is None else np.array(ylim), dx)
-    sc = ax.scatter(px, py, c=value, s=s, marker="s", linewidths=0, cmap=cmap, vmin=vmin, vmax=vmax)
+    grid = _as_image(px, py, value, dx) if deformed is None else None
+    if grid is not None:  # points on the reference grid: an image, one pixel per cell
+        img, extent = grid
+        sc = ax.imshow(img, origin="lower", extent=extent, cmap=cmap, vmin=vmin, vmax=vmax, interpolation="nearest")
+    else:
+        s = _marker_size(fig, ax, px if xlim is None else np.array(xlim), py if ylim is None else np.array(ylim), dx)
+        sc = ax.scatter(px, py, c=value, s=s, marker="s", linewidths=0, cmap=cmap, vmin=vmin, vmax=vmax)
     fig.colorbar(sc, ax=ax, label=label, shrink=0.8)
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
