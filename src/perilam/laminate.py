@@ -412,6 +412,11 @@ def force_kernel(x, u, offsets, neighbours, wd, kb, theta, A, force):
 
 # --- pair kernels: every undirected bond once, forces scattered to both ends ----------
 #
+# The bond geometry (xi, y, |xi|, |y|, s) is written out in each kernel on purpose: an
+# inline njit helper returning it as a tuple measured 25 % slower (bench/tension.py,
+# 15.8 s against 12.6 s).  The directed kernels above are the reference the pair kernels
+# are tested against (tests/unit/test_laminate.py).
+#
 # Bond k->j and j->k carry the same weights (wd, kb symmetric) and the same stretch, so
 # one evaluation serves both ends: half the arithmetic and half the bond data.  Points
 # are sorted by grid row; rows are grouped in stripes at least one bond reach tall, so a
