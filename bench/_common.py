@@ -76,3 +76,14 @@ class Timer:
         self.s = time.perf_counter() - self.t0
         self.cpu = cpu_seconds() - self.c0
         return False
+
+
+def best_ms(fn, reps: int) -> float:
+    """Best of ``reps`` timed calls of fn (after one untimed warm-up call), in ms."""
+    fn()
+    ts = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return 1e3 * min(ts)

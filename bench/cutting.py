@@ -21,7 +21,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import Timer, emit, log, machine, peak_rss_mb  # noqa: E402
+from _common import Timer, best_ms, emit, log, machine, peak_rss_mb  # noqa: E402
 
 TARGET_WALL_S = 60.0
 TARGET_BONDS_PER_S = 3.0e8
@@ -37,13 +37,7 @@ def piece_profile(sim, reps: int = 20) -> dict:
     out = {}
 
     def best(fn):
-        fn()
-        ts = []
-        for _ in range(reps):
-            t0 = time.perf_counter()
-            fn()
-            ts.append(time.perf_counter() - t0)
-        return round(1e3 * min(ts), 4)
+        return round(best_ms(fn, reps), 4)
 
     intact0 = sim.system.intact.copy()
     nb0 = it.n_broken.copy()

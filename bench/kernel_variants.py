@@ -36,7 +36,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import emit, log, machine  # noqa: E402
+from _common import best_ms, emit, log, machine  # noqa: E402
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
@@ -402,16 +402,6 @@ def half_par(x, u, hoff, hnbr, wd, kb, dd, A, buf, theta, force, fbuf):
             a1 += fbuf[t, k, 1]
         force[k, 0] = a0
         force[k, 1] = a1
-
-
-def best_ms(fn, reps):
-    fn()
-    ts = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return 1e3 * min(ts)
 
 
 def main(argv=None):
