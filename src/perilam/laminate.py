@@ -413,8 +413,8 @@ def force_kernel(x, u, offsets, neighbours, wd, kb, theta, A, force):
 # --- pair kernels: every undirected bond once, forces scattered to both ends ----------
 #
 # The bond geometry (xi, y, |xi|, |y|, s) is written out in each kernel on purpose: an
-# inline njit helper returning it as a tuple measured 25 % slower (bench/tension.py,
-# 15.8 s against 12.6 s).  The directed kernels above are the reference the pair kernels
+# inline njit helper returning it as a tuple measured 25 % slower (bench/tension.py on a
+# variant that was not kept: 15.8 s against 12.6 s).  The directed kernels above are the reference the pair kernels
 # are tested against (tests/unit/test_laminate.py).
 #
 # Bond k->j and j->k carry the same weights (wd, kb symmetric) and the same stretch, so

@@ -15,6 +15,7 @@ same substeps one increment is left at 12 %, so this check pins the formulation 
 sized for; the bookkeeping it tests is the same for both).
 """
 import numpy as np
+import pytest
 
 from perilam.scenarios.cutting import CuttingCase, build_cutting
 
@@ -34,12 +35,20 @@ def test_tool_force_is_balanced_by_the_fixture_reaction_when_relaxed():
     assert sim.loading.points_inside_tool(sim.state.u) == 0
 
 
-def test_study_mode_reports_its_imbalance():
-    """The study moves the tool at every step; the summary must say how far the fixture
-    reaction is from the tool force then (not a pass/fail of physics: a report)."""
+def test_study_setting_is_not_quasi_static_and_the_summary_says_so():
+    """The study moves the tool at every ADR step.  docs/cutting.md claims that then part
+    of the tool force is carried by the ADR pseudo-dynamics, not by the fixture: on this
+    workpiece the imbalance is about 0.5 (against < 0.05 relaxed, above), so > 0.2 is a
+    safe margin for the claim.  The summary's figure must also be the one its history
+    gives (mean tool force vs mean fixture reaction over the steady window)."""
     import perilam
 
-    cfg = perilam.CuttingConfig(width=0.8, height=0.8, n=24, cut_length=0.1, steps=300, output={"progress": False, "vtu": False, "plots": False})
+    cfg = perilam.CuttingConfig(width=0.8, height=0.8, n=24, cut_length=0.1, steps=300, bond_constants="study",
+                                output={"progress": False, "vtu": False, "plots": False})
     res = perilam.run(cfg)
-    assert "equilibrium_imbalance" in res.summary
-    assert res.summary["equilibrium_imbalance"] >= 0
+    h = res.history
+    win = h["tool_travel_mm"] >= cfg.steady_from * cfg.cut_length
+    F = np.array([h["cutting_force_N"][win].mean(), h["thrust_force_N"][win].mean()])
+    R = np.array([h["reaction_x_N"][win].mean(), h["reaction_y_N"][win].mean()])
+    assert res.summary["equilibrium_imbalance"] == pytest.approx(np.linalg.norm(F - R) / np.linalg.norm(F), rel=1e-12)
+    assert res.summary["equilibrium_imbalance"] > 0.2

@@ -231,9 +231,6 @@ class CuttingLoading:
 
         return cutting_figures(out, res, self)
 
-    def checkpoint_state(self) -> dict:
-        return {}
-
 
 def build_cutting(case: CuttingCase) -> Simulation:
     mat = case.material
