@@ -28,6 +28,7 @@ from numba import njit, prange
 from .body import Body
 from .failure import critical_stretch_tables, damage_kernel, failure_classes
 from .family import ARBITRARY, FIBRE, MATRIX, Family, bond_kinds, lattice_directions
+from .stencil import StencilLayout, gather_force, scatter_displacement, stencil_dilatation_kernel, stencil_force_kernel
 
 #: uniform strain used to derive the surface-correction factors (MODEL.md)
 CORRECTION_STRAIN = 1.0e-3
@@ -559,68 +560,127 @@ def pair_layout(system: BondSystem):
 class InternalForce:
     """Callable evaluating the internal force density of a BondSystem for displacements u.
 
-    Runs the pair kernels (each undirected bond once) on float32 copies of the bond
-    weights with broken bonds zeroed: a third of the memory traffic of the directed
-    float64 arrays, sums in float64.  ``system.intact`` (directed, used by damage,
-    checkpoints and reports) is kept in step by ``sync_intact()``; ``refresh()`` rebuilds
-    the pair arrays from it after a restart.  Where the pair layout does not apply (points
-    not in grid-row order) the directed kernels run instead."""
+    Three interchangeable layouts of the same equations, fastest first:
 
-    def __init__(self, system: BondSystem, failure: bool = True, pairs: bool = True):
+    * ``stencil`` (``perilam.stencil``): points on one square grid, every undirected bond
+      as (lattice offset, slot), loops over contiguous slots in SIMD, no index arrays;
+    * ``pairs``: each undirected bond once from a CSR pair list (points in grid-row order);
+    * ``directed``: the reference kernels over the directed CSR family.
+
+    The first two run on float32 copies of the bond weights with broken bonds zeroed
+    (sums in float64); ``system.intact`` (directed, used by damage, checkpoints and
+    reports) is kept in step by ``sync_intact()``, and ``refresh()`` rebuilds the copies
+    from it after a restart.  ``layout`` = "auto" takes the fastest that applies;
+    "stencil", "pairs" or "directed" ask for one (falling back down the list where it does
+    not apply); ``layout_name`` says which one runs."""
+
+    LAYOUTS = ("auto", "stencil", "pairs", "directed")
+
+    def __init__(self, system: BondSystem, failure: bool = True, layout: str = "auto"):
+        if layout not in self.LAYOUTS:
+            raise ValueError(f"layout: must be one of {self.LAYOUTS}, got {layout!r}")
+        stencil = layout in ("auto", "stencil")
+        pairs = layout != "directed"
         self.s = system
         self.failure = failure
-        self.theta = np.zeros(system.n_points)
+        self._theta = np.zeros(system.n_points)
         self.n_broken = np.zeros(system.n_points, dtype=np.int64)
         self.rev = None
-        self.layout = pair_layout(system) if pairs else None
-        if self.layout is not None:
+        self.layout = None
+        self.grid = None
+        if pairs or stencil:
             rev = getattr(system, "reverse", None)
             if rev is None:
                 own = np.repeat(np.arange(system.n_points, dtype=np.int32), np.diff(system.offsets))
                 rev = np.lexsort((own, system.neighbours)).astype(np.int32)
-            self.rev = rev  # bond j->k of each bond k->j
-            self.up_idx = np.flatnonzero(self.layout["up"])
-            if not (np.allclose(system.kb, system.kb[self.rev], rtol=1e-9, atol=0) and np.allclose(system.wd, system.wd[self.rev], rtol=1e-9, atol=0)):
-                self.layout = None
+            symmetric = np.allclose(system.kb, system.kb[rev], rtol=1e-9, atol=0) and np.allclose(system.wd, system.wd[rev], rtol=1e-9, atol=0)
+            if symmetric:
+                self.rev = rev  # bond j->k of each bond k->j
+                if stencil:
+                    self.grid = StencilLayout.build(system.x, system.offsets, system.neighbours)
+                if self.grid is None and pairs:
+                    self.layout = pair_layout(system)
+                    if self.layout is not None:
+                        self.up_idx = np.flatnonzero(self.layout["up"])
+        if self.grid is not None:
+            g = self.grid
+            self.up_idx = g.up_idx
+            shape = (g.n_offsets, g.n_slots)
+            self.W = np.zeros(shape, np.float32)
+            self.K = np.zeros(shape, np.float32)
+            self.I = np.zeros(shape, np.uint8)
+            self.FC = g.planes(system.fail_class[g.up_idx], np.int8)
+            self.U0, self.U1, self.TH, self.F0, self.F1 = (np.zeros(g.n_slots) for _ in range(5))
         self.refresh()
+
+    @property
+    def layout_name(self) -> str:
+        return "stencil" if self.grid is not None else "pairs" if self.layout is not None else "directed"
+
+    @property
+    def theta(self) -> np.ndarray:
+        """Dilatation of every point at the last evaluation."""
+        if self.grid is not None:
+            return self.TH[self.grid.slot]
+        return self._theta
 
     def refresh(self) -> None:
         s = self.s
         ok = s.intact != 0
-        if self.layout is None:
+        if self.grid is None and self.layout is None:
             self.wd_eff = np.where(ok, s.wd, 0.0).astype(np.float32)
             self.kb_eff = np.where(ok, s.kb, 0.0).astype(np.float32)
             return
-        up = self.layout["up"]
-        pok = ok[up] & ok[self.rev][up]
+        up = self.up_idx
+        pok = ok[up] & ok[self.rev[up]]
+        if self.grid is not None:
+            flat = self.grid.flat
+            self.I.ravel()[flat] = pok
+            self.W.ravel()[flat] = np.where(pok, s.wd[up], 0.0)
+            self.K.ravel()[flat] = np.where(pok, s.kb[up], 0.0)
+            return
         self.p_intact = pok.astype(np.uint8)
         self.p_wd = np.where(pok, s.wd[up], 0.0).astype(np.float32)
         self.p_kb = np.where(pok, s.kb[up], 0.0).astype(np.float32)
         self.p_fail = np.ascontiguousarray(s.fail_class[up])
 
     def sync_intact(self) -> None:
-        """Write the pair list's intact flags back to the directed ``system.intact``."""
-        if self.layout is None:
+        """Write the fast layout's intact flags back to the directed ``system.intact``."""
+        if self.grid is None and self.layout is None:
             return
+        flags = self.I.ravel()[self.grid.flat] if self.grid is not None else self.p_intact
         idx = self.up_idx
-        self.s.intact[idx] = self.p_intact
-        self.s.intact[self.rev[idx]] = self.p_intact
+        self.s.intact[idx] = flags
+        self.s.intact[self.rev[idx]] = flags
 
     def __call__(self, u: np.ndarray, out: np.ndarray) -> None:
         s = self.s
+        if self.grid is not None:
+            g = self.grid
+            scatter_displacement(u, g.slot, self.U0, self.U1)
+            stencil_dilatation_kernel(
+                self.U0, self.U1, self.W, self.K, self.FC, self.I, g.shift, g.e0, g.e1, g.L0, s.s_tension, s.s_compression,
+                self.failure, s.dd, g.ncol, g.nx, g.ny, g.reach, g.phase_ptr, g.phase_stripes, g.point, self.n_broken, self.TH,
+            )
+            stencil_force_kernel(
+                self.U0, self.U1, self.W, self.K, self.TH, g.shift, g.e0, g.e1, g.L0, s.A, g.ncol, g.nx, g.ny, g.reach,
+                g.phase_ptr, g.phase_stripes, self.F0, self.F1,
+            )
+            gather_force(self.F0, self.F1, g.slot, out)
+            return
         if self.layout is None:
             dilatation_kernel(
                 s.x, u, s.offsets, s.neighbours, self.wd_eff, self.kb_eff, s.fail_class, s.s_tension, s.s_compression,
-                s.intact, s.dd, self.failure, self.theta, self.n_broken,
+                s.intact, s.dd, self.failure, self._theta, self.n_broken,
             )
-            force_kernel(s.x, u, s.offsets, s.neighbours, self.wd_eff, self.kb_eff, self.theta, s.A, out)
+            force_kernel(s.x, u, s.offsets, s.neighbours, self.wd_eff, self.kb_eff, self._theta, s.A, out)
             return
         L = self.layout
         pair_dilatation_kernel(
             s.x, u, L["poff"], L["pnbr"], self.p_wd, self.p_kb, self.p_fail, s.s_tension, s.s_compression,
-            self.p_intact, s.dd, self.failure, self.theta, self.n_broken, L["stripe_start"], L["phase_ptr"], L["phase_stripes"],
+            self.p_intact, s.dd, self.failure, self._theta, self.n_broken, L["stripe_start"], L["phase_ptr"], L["phase_stripes"],
         )
-        pair_force_kernel(s.x, u, L["poff"], L["pnbr"], self.p_wd, self.p_kb, self.theta, s.A, out, L["stripe_start"], L["phase_ptr"], L["phase_stripes"])
+        pair_force_kernel(s.x, u, L["poff"], L["pnbr"], self.p_wd, self.p_kb, self._theta, s.A, out, L["stripe_start"], L["phase_ptr"], L["phase_stripes"])
 
     def broken_bonds(self) -> int:
         """Directed bonds broken so far (each bond counted at both ends)."""

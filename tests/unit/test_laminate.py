@@ -55,26 +55,87 @@ def test_interior_stiffness_on_grid_axes_matches_laminate_theory(phi_deg):
     assert abs(C[k][0, 2]) < 1e-6 * Q.max() and abs(C[k][1, 2]) < 1e-6 * Q.max()
 
 
-def test_pair_kernels_match_the_directed_kernels_including_failure():
-    """The pair kernels (each undirected bond once, scattered to both ends) must give the
-    directed reference kernels' dilatation, force and broken bonds, to round-off."""
+def _holed_system(phi_deg=30.0, m=3.0, n=30):
+    """A plate with a hole (dead slots inside the stencil grid) and fixed/moving layers."""
+    from perilam.body import remove_disc
+
+    body = rectangle(float(n), float(n), n, n, 1.0, m, {"bottom": FIXED, "top": MOVING})
+    body = remove_disc(body, (0.5 * n, 0.5 * n), 0.3 * n)
+    fam = build_family(body.x, m, 1.0)
+    return body, fam, build_bond_system(Lamina(), body, fam, np.radians(phi_deg), np.radians(5), horizon_factor=m)
+
+
+def _cutting_system():
+    """The cutting workpiece: fixed bottom and left layers, the corner under the tool cut away."""
+    from perilam.scenarios.cutting import CuttingCase, build_cutting
+
+    sim = build_cutting(CuttingCase(fiber_angle_deg=120, n=36, horizon_factor=4.0, steps=4, bond_constants="study"))
+    return sim.body, sim.family, sim.system
+
+
+@pytest.mark.parametrize("layout", ["pairs", "stencil"])
+@pytest.mark.parametrize("case", ["plate", "holed", "cutting"])
+def test_fast_kernels_match_the_directed_kernels_including_failure(layout, case):
+    """The pair and stencil kernels (each undirected bond once, scattered to both ends)
+    must give the directed reference kernels' dilatation, force and broken bonds, to
+    round-off: the same sums in another order (1e-12 of the largest value)."""
     from perilam.laminate import InternalForce
 
-    body, fam, s = _system(Lamina(), np.radians(30), m=3.0, n=30)
+    body, fam, s = {"plate": lambda: _system(Lamina(), np.radians(30), m=3.0, n=30), "holed": _holed_system, "cutting": _cutting_system}[case]()
     rng = np.random.default_rng(1)
-    u = rng.normal(scale=3e-3, size=(s.n_points, 2))  # breaks some bonds
+    u = rng.normal(scale=3e-3 * body.dx, size=(s.n_points, 2))  # breaks some bonds
     intact0 = s.intact.copy()
-    ref = InternalForce(s, failure=True, pairs=False)
+    ref = InternalForce(s, failure=True, layout="directed")
     F_ref = np.zeros_like(u)
     ref(u, F_ref)
     intact_ref = s.intact.copy()
     s.intact[:] = intact0
-    pair = InternalForce(s, failure=True)
-    assert pair.layout is not None
+    fast = InternalForce(s, failure=True, layout=layout)
+    assert fast.layout_name == layout
     F = np.zeros_like(u)
-    pair(u, F)
-    pair.sync_intact()
-    assert ref.broken_bonds() == pair.broken_bonds() > 0
+    fast(u, F)
+    fast.sync_intact()
+    assert ref.broken_bonds() == fast.broken_bonds() > 0
     np.testing.assert_array_equal(s.intact, intact_ref)
-    np.testing.assert_allclose(pair.theta, ref.theta, rtol=0, atol=1e-12 * np.abs(ref.theta).max())
-    np.testing.assert_allclose(F, F_ref, rtol=0, atol=1e-9 * np.abs(F_ref).max())
+    np.testing.assert_allclose(fast.theta, ref.theta, rtol=0, atol=1e-12 * np.abs(ref.theta).max())
+    np.testing.assert_allclose(F, F_ref, rtol=0, atol=1e-12 * np.abs(F_ref).max())
+    # a second evaluation sees the broken bonds as broken (zero weights), as the reference
+    ref(u, F_ref)
+    fast(u, F)
+    np.testing.assert_allclose(F, F_ref, rtol=0, atol=1e-12 * np.abs(F_ref).max())
+
+
+def test_stencil_refresh_rebuilds_the_planes_from_the_directed_flags():
+    """After a restart (flags restored into system.intact, then refresh) the stencil force
+    equals that of a fresh InternalForce built on the same flags."""
+    from perilam.laminate import InternalForce
+
+    body, fam, s = _holed_system()
+    u = np.random.default_rng(2).normal(scale=3e-3, size=(s.n_points, 2))
+    a = InternalForce(s, failure=True)
+    assert a.layout_name == "stencil"
+    F = np.zeros_like(u)
+    a(u, F)
+    a.sync_intact()
+    broken = s.intact.copy()
+    s.intact[:] = 1
+    a.refresh()  # all bonds back
+    s.intact[:] = broken
+    a.refresh()  # and broken again, from the directed flags
+    b = InternalForce(s, failure=False)
+    Fa, Fb = np.zeros_like(u), np.zeros_like(u)
+    a.failure = False
+    a(u, Fa)
+    b(u, Fb)
+    np.testing.assert_array_equal(Fa, Fb)
+
+
+def test_stencil_layout_is_refused_off_the_grid():
+    """Points not on one square grid get the pair or directed layout, never a wrong stencil."""
+    from perilam.stencil import StencilLayout
+
+    body, fam, s = _system(Lamina(), 0.0, n=12)
+    x = s.x.copy()
+    x[5, 0] += 0.3  # one point off the grid
+    assert StencilLayout.build(x, s.offsets, s.neighbours) is None
+    assert StencilLayout.build(s.x, s.offsets, s.neighbours) is not None

@@ -1,0 +1,225 @@
+"""The OSB laminate kernels on the square grid: every bond as a lattice offset.
+
+On the body's square grid a bond k -> j is one of a few dozen grid offsets (ox, oy), the
+same for every point: xi = (ox, oy) dx, |xi| and the direction are constants of the
+offset.  Laid out on a padded rectangular grid of *slots* (row-major, dead slots where
+the body has no point: holes, the cut-away corner, padding), the neighbour of slot k
+along offset o is slot k + shift_o.  A kernel then runs, per grid row and per offset,
+one loop over contiguous slots with no index array and no gather: the loop LLVM turns
+into SIMD code.  Per-bond data are (offset, slot) planes: dilatation weight W, bond
+stiffness K (float32, zero where the bond is broken or does not exist), failure class
+and intact flag.
+
+Only the half of the offsets with j after k in row-major order is stored: each undirected
+bond is evaluated once and its contribution is added to k and to j (as the pair kernels of
+``laminate``).  Rows are grouped in stripes at least one bond reach tall; a row's bonds
+write to its own stripe and the next one, so stripes s = 0, 1, 2 (mod 3) run in three
+phases, each phase's stripes in parallel: race-free, and every slot receives its
+contributions in an order fixed by the layout, not by the thread count.
+
+The equations are those of ``laminate`` (MODEL.md "Dilatation", "Force density",
+"Failure"); the directed kernels there are the reference these are tested against.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+#: most distinct bond offsets a stencil layout accepts (a horizon of 8 dx has 100 half-offsets)
+MAX_OFFSETS = 400
+
+
+class StencilLayout:
+    """Slots, offsets and stripes of a body on a square grid, or ``build`` returns None."""
+
+    @classmethod
+    def build(cls, x: np.ndarray, offsets: np.ndarray, neighbours: np.ndarray):
+        n = len(x)
+        if n < 2:
+            return None
+        ys = np.unique(np.round(x[:, 1], 9))
+        xs = np.unique(np.round(x[:, 0], 9))
+        if len(ys) < 2 or len(xs) < 2:
+            return None
+        dx = float(min(np.diff(ys).min(), np.diff(xs).min()))
+        x0, y0 = x[:, 0].min(), x[:, 1].min()
+        iy = np.rint((x[:, 1] - y0) / dx).astype(np.int64)
+        dx = float((x[:, 1].max() - y0) / iy.max())  # refined over the whole height
+        ix = np.rint((x[:, 0] - x0) / dx).astype(np.int64)
+        iy = np.rint((x[:, 1] - y0) / dx).astype(np.int64)
+        off_grid = max(np.abs(x[:, 0] - x0 - ix * dx).max(), np.abs(x[:, 1] - y0 - iy * dx).max())
+        if off_grid > 1e-6 * dx:
+            return None
+        nx, ny = int(ix.max()) + 1, int(iy.max()) + 1
+        lin = iy * nx + ix
+        if np.any(np.diff(lin) <= 0):  # points must be in strict row-major order
+            return None
+        own = np.repeat(np.arange(n, dtype=np.int64), np.diff(offsets))
+        nbr = neighbours.astype(np.int64)
+        up = nbr > own
+        k, j = own[up], nbr[up]
+        del own, nbr
+        ox, oy = ix[j] - ix[k], iy[j] - iy[k]
+        reach = int(max(np.abs(ox).max(initial=0), oy.max(initial=0), 1))
+        code = oy * (2 * reach + 1) + (ox + reach)
+        uniq, inverse = np.unique(code, return_inverse=True)
+        del code, j
+        if len(uniq) > MAX_OFFSETS:
+            return None
+        self = cls()
+        self.dx, self.nx, self.ny, self.reach = dx, nx, ny, reach
+        self.ncol = nx + 2 * reach  # dead columns either side: no offset wraps onto a real point
+        self.nrow = ny + reach  # dead rows on top take the writes of the last rows' bonds
+        self.n_slots = self.ncol * self.nrow
+        uy, ux = np.divmod(uniq, 2 * reach + 1)
+        ux = ux - reach
+        self.shift = (uy * self.ncol + ux).astype(np.int64)
+        self.e0 = (ux * dx).astype(np.float64)
+        self.e1 = (uy * dx).astype(np.float64)
+        self.L0 = np.hypot(self.e0, self.e1)
+        self.n_offsets = len(uniq)
+        self.slot = (iy * self.ncol + ix + reach).astype(np.int64)  # slot of each point
+        self.point = np.full(self.n_slots, -1, dtype=np.int32)  # point of each slot
+        self.point[self.slot] = np.arange(n, dtype=np.int32)
+        self.up_idx = np.flatnonzero(up)  # directed bonds k -> j with j > k
+        self.flat = (inverse.astype(np.int64) * self.n_slots + self.slot[k]).astype(np.int64)
+        stripes = (ny + reach - 1) // reach
+        self.phase_stripes = np.concatenate([np.arange(p, stripes, 3, dtype=np.int64) for p in range(3)])
+        self.phase_ptr = np.array([0] + [len(range(p, stripes, 3)) for p in range(3)], dtype=np.int64).cumsum()
+        return self
+
+    def planes(self, values: np.ndarray, dtype) -> np.ndarray:
+        """(n_offsets, n_slots) plane of per-pair values (up_idx order), zero elsewhere."""
+        out = np.zeros(self.n_offsets * self.n_slots, dtype=dtype)
+        out[self.flat] = values
+        return out.reshape(self.n_offsets, self.n_slots)
+
+
+@njit(parallel=True, cache=True)
+def scatter_displacement(u, slot, U0, U1):
+    """Displacements of the points into the slot grid (dead slots stay 0)."""
+    for i in prange(len(slot)):
+        U0[slot[i]] = u[i, 0]
+        U1[slot[i]] = u[i, 1]
+
+
+@njit(parallel=True, cache=True)
+def gather_force(F0, F1, slot, force):
+    for i in prange(len(slot)):
+        force[i, 0] = F0[slot[i]]
+        force[i, 1] = F1[slot[i]]
+
+
+@njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def stencil_dilatation_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, check_failure, dd,
+                              ncol, nx, ny, reach, phase_ptr, phase_stripes, point, n_broken, TH):
+    """theta_k = d delta sum_j G^d s_kj Lambda_kj w_kj (MODEL.md "Dilatation"), with
+    s = (|y| - |xi|)/|xi| and Lambda = (y . xi)/(|y| |xi|); every intact bond past its
+    critical stretch (MODEL.md "Failure": s > s_t or s < -s_c of its class) is broken
+    first (W = K = 0), as the directed reference kernel does."""
+    TH[:] = 0.0
+    tiny = 1e-300
+    s_lo = -s_c.min()  # no bond of any class breaks inside (s_lo, s_hi)
+    s_hi = s_t.min()
+    n_off = len(shift)
+    for p in range(3):
+        for q in prange(phase_ptr[p + 1] - phase_ptr[p]):
+            st = phase_stripes[phase_ptr[p] + q]
+            tmp = np.empty(nx)
+            for r in range(st * reach, min(st * reach + reach, ny)):
+                base = r * ncol + reach
+                for o in range(n_off):
+                    sh = shift[o]
+                    e0 = E0[o]
+                    e1 = E1[o]
+                    l0 = L0[o]
+                    il0 = 1.0 / l0
+                    near = 0  # bonds past the quick bound: a count vectorises, min/max do not
+                    u0k = U0[base:base + nx]
+                    u0j = U0[base + sh:base + sh + nx]
+                    u1k = U1[base:base + nx]
+                    u1j = U1[base + sh:base + sh + nx]
+                    w = W[o, base:base + nx]
+                    for c in range(nx):  # contiguous slots, no index array: SIMD
+                        y0 = e0 + (u0j[c] - u0k[c])
+                        y1 = e1 + (u1j[c] - u1k[c])
+                        L = np.sqrt(y0 * y0 + y1 * y1) + tiny
+                        s = (L - l0) * il0
+                        near += (s > s_hi) | (s < s_lo)
+                        tmp[c] = w[c] * s * (y0 * e0 + y1 * e1) * il0 / L
+                    if check_failure and near > 0:
+                        for c in range(nx):
+                            k = base + c
+                            if I[o, k] == 0:
+                                continue
+                            y0 = e0 + (U0[k + sh] - U0[k])
+                            y1 = e1 + (U1[k + sh] - U1[k])
+                            s = (np.sqrt(y0 * y0 + y1 * y1) + tiny - l0) * il0
+                            fc = FC[o, k]
+                            if s > s_t[fc] or s < -s_c[fc]:
+                                I[o, k] = 0
+                                W[o, k] = 0.0
+                                K[o, k] = 0.0
+                                tmp[c] = 0.0
+                                n_broken[point[k]] += 1
+                                n_broken[point[k + sh]] += 1
+                    tk = TH[base:base + nx]
+                    for c in range(nx):
+                        tk[c] += tmp[c]
+                    tj = TH[base + sh:base + sh + nx]
+                    for c in range(nx):
+                        tj[c] += tmp[c]
+    for i in prange(len(TH)):
+        TH[i] *= dd
+
+
+@njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def stencil_force_kernel(U0, U1, W, K, TH, shift, E0, E1, L0, A, ncol, nx, ny, reach, phase_ptr, phase_stripes, F0, F1):
+    """Internal force density, N/mm^3 (MODEL.md "Force density", "Equation of motion"):
+    f_kj = [A G^d Lambda/|xi| (theta_k + theta_j) + 2 delta G^b (b_kj + b_jk) s] w y/|y|
+    with A = 2 delta a d; K holds the bond term times w.  Added to k, subtracted from j."""
+    F0[:] = 0.0
+    F1[:] = 0.0
+    tiny = 1e-300
+    n_off = len(shift)
+    for p in range(3):
+        for q in prange(phase_ptr[p + 1] - phase_ptr[p]):
+            st = phase_stripes[phase_ptr[p] + q]
+            g0 = np.empty(nx)
+            g1 = np.empty(nx)
+            for r in range(st * reach, min(st * reach + reach, ny)):
+                base = r * ncol + reach
+                for o in range(n_off):
+                    sh = shift[o]
+                    e0 = E0[o]
+                    e1 = E1[o]
+                    l0 = L0[o]
+                    il0 = 1.0 / l0
+                    a = A * il0 * il0
+                    u0k = U0[base:base + nx]
+                    u0j = U0[base + sh:base + sh + nx]
+                    u1k = U1[base:base + nx]
+                    u1j = U1[base + sh:base + sh + nx]
+                    tk = TH[base:base + nx]
+                    tj = TH[base + sh:base + sh + nx]
+                    w = W[o, base:base + nx]
+                    kb = K[o, base:base + nx]
+                    for c in range(nx):  # contiguous slots, no index array: SIMD
+                        y0 = e0 + (u0j[c] - u0k[c])
+                        y1 = e1 + (u1j[c] - u1k[c])
+                        L = np.sqrt(y0 * y0 + y1 * y1) + tiny
+                        iL = 1.0 / L
+                        s = (L - l0) * il0
+                        t = (a * w[c] * (y0 * e0 + y1 * e1) * iL * (tk[c] + tj[c]) + kb[c] * s) * iL
+                        g0[c] = t * y0
+                        g1[c] = t * y1
+                    f0k = F0[base:base + nx]
+                    f1k = F1[base:base + nx]
+                    for c in range(nx):
+                        f0k[c] += g0[c]
+                        f1k[c] += g1[c]
+                    f0j = F0[base + sh:base + sh + nx]
+                    f1j = F1[base + sh:base + sh + nx]
+                    for c in range(nx):
+                        f0j[c] -= g0[c]
+                        f1j[c] -= g1[c]
