@@ -47,7 +47,7 @@ def piece_profile(sim, reps: int = 20) -> dict:
     out["contact(external)"] = best(lambda: ld.external(n, st.u, f))
     out["record"] = best(lambda: ld.record(n, st, it, sv))
     out["solver.step"] = best(lambda: sv.step(st.copy(), ld.free))
-    out["guard+snapshot(every 50)"] = best(lambda: sim.snapshot())
+    out["guard+snapshot(every 50)"] = best(lambda: sim.snapshot(full=False))
     sim.system.intact[:] = intact0
     it.n_broken[:] = nb0
     return out

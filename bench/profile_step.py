@@ -153,7 +153,7 @@ def main(argv=None):
     rows["python: solver.step (damping+update+glue)"] = best_ms(lambda: sv.step(sim.state.copy(), ld.free), R)
     if hasattr(sim, "guard"):
         rows["python: sim.guard (every step)"] = best_ms(lambda: sim.guard(st.step), R)
-    rows["python: snapshot (every 50 steps)"] = best_ms(lambda: sim.snapshot(), R)
+    rows["python: snapshot (every 50 steps)"] = best_ms(lambda: sim.snapshot(full=False), R)
     if nthreads > 1:
         numba.set_num_threads(1)
         kernels("1T ")

@@ -228,6 +228,22 @@ def contact_kernel(x, u, v, active, tip, tool_v, grid_origin, cell, nx, ny, star
         out[k, 1] = f1
 
 
+@njit(cache=True)
+def contact_totals(out):
+    """(sum_x, sum_y, sum of squares) of the per-point contact force densities, in point
+    order (deterministic); one pass, where numpy's axis-0 sum of an (N, 2) array is slow."""
+    sx = 0.0
+    sy = 0.0
+    ss = 0.0
+    for k in range(out.shape[0]):
+        a = out[k, 0]
+        b = out[k, 1]
+        sx += a
+        sy += b
+        ss += a * a + b * b
+    return sx, sy, ss
+
+
 class ToolContact:
     """The moving rigid tool: its points, position per step and contact forces."""
 

@@ -644,6 +644,28 @@ class InternalForce:
         self.p_kb = np.where(pok, s.kb[up], 0.0).astype(np.float32)
         self.p_fail = np.ascontiguousarray(s.fail_class[up])
 
+    def bond_flags(self) -> np.ndarray:
+        """A copy of the intact flags in this layout's own order (cheap: no scatter to the
+        directed list); ``set_bond_flags`` puts them back."""
+        if self.grid is not None:
+            return self.I.copy()
+        if self.layout is not None:
+            return self.p_intact.copy()
+        return self.s.intact.copy()
+
+    def set_bond_flags(self, flags: np.ndarray) -> None:
+        """Restore flags from ``bond_flags`` and zero the weights of the broken bonds."""
+        if self.grid is not None:
+            self.I[:] = flags
+        elif self.layout is not None:
+            self.p_intact[:] = flags
+        else:
+            self.s.intact[:] = flags
+            self.refresh()
+            return
+        self.sync_intact()
+        self.refresh()
+
     def sync_intact(self) -> None:
         """Write the fast layout's intact flags back to the directed ``system.intact``."""
         if self.grid is None and self.layout is None:

@@ -63,17 +63,24 @@ class Simulation:
             self.solver.prepare(self.lam, self.state)
 
     # -- snapshots of everything that changes, for fault recovery and checkpoints
-    def snapshot(self) -> dict:
-        self.internal.sync_intact()  # the pair kernels keep their own flags
+    def snapshot(self, full: bool = True) -> dict:
+        """Everything that changes.  ``full`` carries the bond flags as the directed
+        ``system.intact`` (checkpoints); otherwise in the force layout's own order, a plain
+        copy (the guard's snapshot every ``guard_every`` steps)."""
         snap = {
             "u": self.state.u.copy(),
             "v": self.state.v.copy(),
             "force": self.state.force.copy(),
             "force_prev": getattr(self.solver, "force_prev", self.state.force).copy(),
             "step": self.state.step,
-            "intact": self.system.intact.copy(),
             "n_broken": self.internal.n_broken.copy(),
         }
+        if full or not hasattr(self.internal, "bond_flags"):
+            if hasattr(self.internal, "sync_intact"):
+                self.internal.sync_intact()  # the fast layouts keep their own flags
+            snap["intact"] = self.system.intact.copy()
+        else:
+            snap["bond_flags"] = self.internal.bond_flags()
         for k in SOLVER_SCALARS:
             if hasattr(self.solver, k):
                 snap["solver__" + k] = float(getattr(self.solver, k))
@@ -87,8 +94,11 @@ class Simulation:
         for k in SOLVER_SCALARS:
             if "solver__" + k in snap and hasattr(self.solver, k):
                 setattr(self.solver, k, float(snap["solver__" + k]))
-        self.system.intact[:] = snap["intact"]
         self.internal.n_broken[:] = snap["n_broken"]
+        if "bond_flags" in snap:
+            self.internal.set_bond_flags(snap["bond_flags"])
+            return
+        self.system.intact[:] = snap["intact"]
         if hasattr(self.internal, "refresh"):  # derived per-bond arrays (broken bonds zeroed)
             self.internal.refresh()
 
@@ -124,7 +134,7 @@ class Simulation:
         st, loading, solver = self.state, self.loading, self.solver
         t0 = time.perf_counter()
         n_end = solver.steps
-        self.good = self.snapshot()
+        self.good = self.snapshot(full=False)
         bar = tqdm(total=n_end, initial=st.step, desc=label, disable=not progress, unit="step", mininterval=0.5)
         done = 0
         try:
@@ -147,7 +157,7 @@ class Simulation:
                     ) from None
                 ck_now = checkpoint is not None and checkpoint_every and st.step % checkpoint_every == 0
                 if st.step % self.guard_every == 0 or ck_now:
-                    self.good = self.snapshot()
+                    self.good = self.snapshot(full=False)
                 if ck_now:
                     checkpoint(self)
                 bar.update(1)
@@ -155,5 +165,7 @@ class Simulation:
                     break
         finally:
             bar.close()
+            if hasattr(self.internal, "sync_intact"):
+                self.internal.sync_intact()  # system.intact is current after a run
             self.wall_time_s += time.perf_counter() - t0
         return done

@@ -78,7 +78,9 @@ def _cutting_system():
 def test_fast_kernels_match_the_directed_kernels_including_failure(layout, case):
     """The pair and stencil kernels (each undirected bond once, scattered to both ends)
     must give the directed reference kernels' dilatation, force and broken bonds, to
-    round-off: the same sums in another order (1e-12 of the largest value)."""
+    round-off: the same float32 weights and float64 sums in another order, whose
+    round-off, amplified by the cancellation between a point's bond forces, stays below
+    1e-10 of the largest value, while one wrong or missing bond is of order 1e-2."""
     from perilam.laminate import InternalForce
 
     body, fam, s = {"plate": lambda: _system(Lamina(), np.radians(30), m=3.0, n=30), "holed": _holed_system, "cutting": _cutting_system}[case]()
@@ -97,12 +99,12 @@ def test_fast_kernels_match_the_directed_kernels_including_failure(layout, case)
     fast.sync_intact()
     assert ref.broken_bonds() == fast.broken_bonds() > 0
     np.testing.assert_array_equal(s.intact, intact_ref)
-    np.testing.assert_allclose(fast.theta, ref.theta, rtol=0, atol=1e-12 * np.abs(ref.theta).max())
-    np.testing.assert_allclose(F, F_ref, rtol=0, atol=1e-12 * np.abs(F_ref).max())
+    np.testing.assert_allclose(fast.theta, ref.theta, rtol=0, atol=1e-10 * np.abs(ref.theta).max())
+    np.testing.assert_allclose(F, F_ref, rtol=0, atol=1e-10 * np.abs(F_ref).max())
     # a second evaluation sees the broken bonds as broken (zero weights), as the reference
     ref(u, F_ref)
     fast(u, F)
-    np.testing.assert_allclose(F, F_ref, rtol=0, atol=1e-12 * np.abs(F_ref).max())
+    np.testing.assert_allclose(F, F_ref, rtol=0, atol=1e-10 * np.abs(F_ref).max())
 
 
 def test_stencil_refresh_rebuilds_the_planes_from_the_directed_flags():
@@ -139,3 +141,32 @@ def test_stencil_layout_is_refused_off_the_grid():
     x[5, 0] += 0.3  # one point off the grid
     assert StencilLayout.build(x, s.offsets, s.neighbours) is None
     assert StencilLayout.build(s.x, s.offsets, s.neighbours) is not None
+
+
+@pytest.mark.parametrize("layout", ["directed", "pairs", "stencil"])
+def test_bond_flags_round_trip_restores_the_broken_bonds(layout):
+    """The guard's cheap snapshot (flags in the layout's own order) must bring back exactly
+    the bonds that were broken when it was taken, weights included."""
+    from perilam.laminate import InternalForce
+
+    body, fam, s = _holed_system()
+    rng = np.random.default_rng(3)
+    it = InternalForce(s, failure=True, layout=layout)
+    F0, F1 = np.zeros((s.n_points, 2)), np.zeros((s.n_points, 2))
+    it(rng.normal(scale=2e-3, size=(s.n_points, 2)), F0)
+    flags = it.bond_flags()
+    it.sync_intact()
+    intact_then = s.intact.copy()
+    it(rng.normal(scale=4e-3, size=(s.n_points, 2)), F1)  # breaks more
+    it.sync_intact()
+    assert np.count_nonzero(s.intact == 0) > np.count_nonzero(intact_then == 0)
+    it.set_bond_flags(flags)
+    it.sync_intact()
+    np.testing.assert_array_equal(s.intact, intact_then)
+    u = rng.normal(scale=1e-4, size=(s.n_points, 2))
+    ref = InternalForce(s, failure=False, layout="directed")
+    it.failure = False
+    Fa, Fb = np.zeros_like(u), np.zeros_like(u)
+    it(u, Fa)
+    ref(u, Fb)
+    np.testing.assert_allclose(Fa, Fb, rtol=0, atol=1e-10 * np.abs(Fb).max())  # round-off, as above

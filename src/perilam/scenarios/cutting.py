@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..body import FIXED, MATERIAL, rectangle
-from ..contact import ToolContact, ToolGeometry, bond_based_micromodulus
+from ..contact import ToolContact, ToolGeometry, bond_based_micromodulus, contact_totals
 from ..laminate import InternalForce, fictitious_density
 from ..material import Lamina
 from ..simulation import Simulation
@@ -100,6 +100,7 @@ class CuttingLoading:
         self.out_dir = None
         self.frames: list[tuple[float, str]] = []
         self.frame_every = 0
+        self.contact_sum = (0.0, 0.0)
 
     def travel_at(self, n: int) -> float:
         return self.increment * min(n // self.case.substeps + 1, self.increments)
@@ -112,12 +113,15 @@ class CuttingLoading:
     def external(self, n, u, force) -> None:
         # the pseudo-velocity (needed for friction only) is that of the simulation's state
         f = self.tool.apply(self.body.x, u, self.sim.state.v, self.active, force, self.scratch)
+        sx, sy, ss = contact_totals(f)
+        self.contact_sum = (sx, sy)  # force density summed over the workpiece, N/mm^3
         # the contact forces are loads too: the residual is measured against them and
         # the fixture's reactions together
-        self.sim.solver.extra_norm = float(np.sqrt((f * f).sum()))
+        self.sim.solver.extra_norm = float(np.sqrt(ss))
 
     def record(self, n, state, internal, solver) -> None:
-        f_tool = -self.scratch.sum(axis=0) * self.V  # force on the tool, N (scratch is 0 off contact)
+        # force on the tool, N: minus the contact forces on the workpiece of this step
+        f_tool = -np.asarray(self.contact_sum) * self.V
         react = -state.force[self.fixed].sum(axis=0) * self.V  # force the fixture exerts
         self.history.set(
             n,
