@@ -28,7 +28,7 @@ from numba import njit, prange
 from .body import Body
 from .failure import critical_stretch_tables, damage_kernel, failure_classes
 from .family import ARBITRARY, FIBRE, MATRIX, Family, bond_kinds, lattice_directions
-from .stencil import StencilLayout, gather_force, scatter_displacement, stencil_dilatation_kernel, stencil_force_kernel
+from .stencil import StencilLayout, failure_bounds, gather_force, scatter_displacement, stencil_dilatation_kernel, stencil_force_kernel
 
 #: uniform strain used to derive the surface-correction factors (MODEL.md)
 CORRECTION_STRAIN = 1.0e-3
@@ -610,6 +610,7 @@ class InternalForce:
             self.K = np.zeros(shape, np.float32)
             self.I = np.zeros(shape, np.uint8)
             self.FC = g.planes(system.fail_class[g.up_idx], np.int8)
+            self.bound_lo, self.bound_hi = failure_bounds(g, system.fail_class[g.up_idx], system.s_tension, system.s_compression)
             self.U0, self.U1, self.TH, self.F0, self.F1 = (np.zeros(g.n_slots) for _ in range(5))
         self.refresh()
 
@@ -682,7 +683,7 @@ class InternalForce:
             scatter_displacement(u, g.slot, self.U0, self.U1)
             stencil_dilatation_kernel(
                 self.U0, self.U1, self.W, self.K, self.FC, self.I, g.shift, g.e0, g.e1, g.L0, s.s_tension, s.s_compression,
-                self.failure, s.dd, g.ncol, g.nx, g.ny, g.reach, g.phase_ptr, g.phase_stripes, g.point, self.n_broken, self.TH,
+                self.bound_lo, self.bound_hi, self.failure, s.dd, g.ncol, g.nx, g.ny, g.reach, g.phase_ptr, g.phase_stripes, g.point, self.n_broken, self.TH,
             )
             stencil_force_kernel(
                 self.U0, self.U1, self.W, self.K, self.TH, g.shift, g.e0, g.e1, g.L0, s.A, g.ncol, g.nx, g.ny, g.reach,

@@ -95,6 +95,22 @@ class StencilLayout:
         return out.reshape(self.n_offsets, self.n_slots)
 
 
+def failure_bounds(layout: StencilLayout, fail_class: np.ndarray, s_t: np.ndarray, s_c: np.ndarray):
+    """Per offset, the stretch interval (-min s_c, min s_t) over the failure classes its
+    bonds have (``fail_class`` in up_idx order): inside it no bond of the offset breaks.
+    An offset's bonds share one kind, so a fibre offset is bounded by the fibre's critical
+    stretch, not the matrix's (the scalar check would otherwise run on every loaded fibre
+    row)."""
+    lo = np.full(layout.n_offsets, -np.inf)
+    hi = np.full(layout.n_offsets, np.inf)
+    off = layout.flat // layout.n_slots
+    for c in np.unique(fail_class):
+        has = np.unique(off[fail_class == c])
+        hi[has] = np.minimum(hi[has], s_t[c])
+        lo[has] = np.maximum(lo[has], -s_c[c])
+    return lo, hi
+
+
 @njit(parallel=True, cache=True)
 def scatter_displacement(u, slot, U0, U1):
     """Displacements of the points into the slot grid (dead slots stay 0)."""
@@ -111,16 +127,16 @@ def gather_force(F0, F1, slot, force):
 
 
 @njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-def stencil_dilatation_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, check_failure, dd,
+def stencil_dilatation_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure, dd,
                               ncol, nx, ny, reach, phase_ptr, phase_stripes, point, n_broken, TH):
     """theta_k = d delta sum_j G^d s_kj Lambda_kj w_kj (MODEL.md "Dilatation"), with
     s = (|y| - |xi|)/|xi| and Lambda = (y . xi)/(|y| |xi|); every intact bond past its
     critical stretch (MODEL.md "Failure": s > s_t or s < -s_c of its class) is broken
-    first (W = K = 0), as the directed reference kernel does."""
+    first (W = K = 0), as the directed reference kernel does.  No bond of offset o breaks
+    inside (bound_lo[o], bound_hi[o]) (``failure_bounds``): one vectorised count per row
+    and offset, and the per-class check only where it is not zero."""
     TH[:] = 0.0
     tiny = 1e-300
-    s_lo = -s_c.min()  # no bond of any class breaks inside (s_lo, s_hi)
-    s_hi = s_t.min()
     n_off = len(shift)
     for p in range(3):
         for q in prange(phase_ptr[p + 1] - phase_ptr[p]):
@@ -134,6 +150,8 @@ def stencil_dilatation_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, 
                     e1 = E1[o]
                     l0 = L0[o]
                     il0 = 1.0 / l0
+                    s_lo = bound_lo[o]
+                    s_hi = bound_hi[o]
                     near = 0  # bonds past the quick bound: a count vectorises, min/max do not
                     u0k = U0[base:base + nx]
                     u0j = U0[base + sh:base + sh + nx]
