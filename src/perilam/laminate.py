@@ -612,6 +612,7 @@ class InternalForce:
             self.FC = g.planes(system.fail_class[g.up_idx], np.int8)
             self.bound_lo, self.bound_hi = failure_bounds(g, system.fail_class[g.up_idx], system.s_tension, system.s_compression)
             self.U0, self.U1, self.TH, self.F0, self.F1 = (np.zeros(g.n_slots) for _ in range(5))
+            self.scratch = np.zeros((g.n_stripes, 2, g.nx))  # per-stripe row buffers of the kernels
         self.refresh()
 
     @property
@@ -683,11 +684,11 @@ class InternalForce:
             scatter_displacement(u, g.slot, self.U0, self.U1)
             stencil_dilatation_kernel(
                 self.U0, self.U1, self.W, self.K, self.FC, self.I, g.shift, g.e0, g.e1, g.L0, s.s_tension, s.s_compression,
-                self.bound_lo, self.bound_hi, self.failure, s.dd, g.ncol, g.nx, g.ny, g.reach, g.phase_ptr, g.phase_stripes, g.point, self.n_broken, self.TH,
+                self.bound_lo, self.bound_hi, self.failure, s.dd, g.ncol, g.nx, g.ny, g.reach, g.phase_ptr, g.phase_stripes, g.point, self.n_broken, self.TH, self.scratch,
             )
             stencil_force_kernel(
                 self.U0, self.U1, self.W, self.K, self.TH, g.shift, g.e0, g.e1, g.L0, s.A, g.ncol, g.nx, g.ny, g.reach,
-                g.phase_ptr, g.phase_stripes, self.F0, self.F1,
+                g.phase_ptr, g.phase_stripes, self.F0, self.F1, self.scratch,
             )
             gather_force(self.F0, self.F1, g.slot, out)
             return

@@ -84,6 +84,7 @@ class StencilLayout:
         self.up_idx = np.flatnonzero(up)  # directed bonds k -> j with j > k
         self.flat = (inverse.astype(np.int64) * self.n_slots + self.slot[k]).astype(np.int64)
         stripes = (ny + reach - 1) // reach
+        self.n_stripes = stripes
         self.phase_stripes = np.concatenate([np.arange(p, stripes, 3, dtype=np.int64) for p in range(3)])
         self.phase_ptr = np.array([0] + [len(range(p, stripes, 3)) for p in range(3)], dtype=np.int64).cumsum()
         return self
@@ -128,7 +129,7 @@ def gather_force(F0, F1, slot, force):
 
 @njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
 def stencil_dilatation_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure, dd,
-                              ncol, nx, ny, reach, phase_ptr, phase_stripes, point, n_broken, TH):
+                              ncol, nx, ny, reach, phase_ptr, phase_stripes, point, n_broken, TH, scratch):
     """theta_k = d delta sum_j G^d s_kj Lambda_kj w_kj (MODEL.md "Dilatation"), with
     s = (|y| - |xi|)/|xi| and Lambda = (y . xi)/(|y| |xi|); every intact bond past its
     critical stretch (MODEL.md "Failure": s > s_t or s < -s_c of its class) is broken
@@ -141,7 +142,7 @@ def stencil_dilatation_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, 
     for p in range(3):
         for q in prange(phase_ptr[p + 1] - phase_ptr[p]):
             st = phase_stripes[phase_ptr[p] + q]
-            tmp = np.empty(nx)
+            tmp = scratch[st, 0]  # one stripe, one thread at a time: no allocation, no race
             for r in range(st * reach, min(st * reach + reach, ny)):
                 base = r * ncol + reach
                 for o in range(n_off):
@@ -192,7 +193,7 @@ def stencil_dilatation_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, 
 
 
 @njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-def stencil_force_kernel(U0, U1, W, K, TH, shift, E0, E1, L0, A, ncol, nx, ny, reach, phase_ptr, phase_stripes, F0, F1):
+def stencil_force_kernel(U0, U1, W, K, TH, shift, E0, E1, L0, A, ncol, nx, ny, reach, phase_ptr, phase_stripes, F0, F1, scratch):
     """Internal force density, N/mm^3 (MODEL.md "Force density", "Equation of motion"):
     f_kj = [A G^d Lambda/|xi| (theta_k + theta_j) + 2 delta G^b (b_kj + b_jk) s] w y/|y|
     with A = 2 delta a d; K holds the bond term times w.  Added to k, subtracted from j."""
@@ -203,8 +204,8 @@ def stencil_force_kernel(U0, U1, W, K, TH, shift, E0, E1, L0, A, ncol, nx, ny, r
     for p in range(3):
         for q in prange(phase_ptr[p + 1] - phase_ptr[p]):
             st = phase_stripes[phase_ptr[p] + q]
-            g0 = np.empty(nx)
-            g1 = np.empty(nx)
+            g0 = scratch[st, 0]
+            g1 = scratch[st, 1]
             for r in range(st * reach, min(st * reach + reach, ny)):
                 base = r * ncol + reach
                 for o in range(n_off):
