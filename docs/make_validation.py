@@ -4,7 +4,9 @@ Runs, in order (each script writes its own markdown page and pictures):
   docs/validation_tension.py   PD vs FEM and closed forms, open-hole tension, damage runs
   docs/anisotropy_table.py     stiffness errors at any angle, study vs calibrated constants
   docs/validation_cutting.py   the study's cutting findings, eight-angle tables, grid study
-and writes docs/validation.md, the index of the three.  Pass --quick to smoke-test the
+  docs/quasistatic_cutting.py  quasi-static cutting at the study's grid spacing
+  docs/roundoff_cutting.py     round-off sensitivity of the study's cutting setting
+and docs/validation.md indexes them.  Pass --quick to smoke-test the
 scripts on small grids.
 """
 from __future__ import annotations
@@ -14,7 +16,7 @@ import sys
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent
-SCRIPTS = ["validation_tension.py", "anisotropy_table.py", "validation_cutting.py", "quasistatic_cutting.py"]
+SCRIPTS = ["validation_tension.py", "anisotropy_table.py", "validation_cutting.py", "quasistatic_cutting.py", "roundoff_cutting.py"]
 
 
 def main() -> int:
