@@ -66,7 +66,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .family import ARBITRARY, FIBRE, MATRIX, Family, bond_kinds, partial_volume
-from .laminate import CORRECTION_STRAIN, BondSystem, ConfigurationError, ellipse_rule, strain_projector
+from .laminate import CORRECTION_STRAIN, BondSystem, ConfigurationError, ellipse_rule_of_points, strain_projector
 
 #: names of the per-point parameters, in column order
 PARAMETERS = ("beta_F", "beta_T", "beta_0", "beta_c2", "beta_s2", "beta_c4", "beta_s4")
@@ -106,15 +106,15 @@ def exact_dilatation_weights(fam: Family, weight: np.ndarray, dd: float, n_point
     """Dilatation weights wd = G^d w with G^d from per-point factors that make theta exact
     under uniform strain along x and along y (ellipse rule of the two points' mean
     factors, as in ``laminate.surface_correction``).  Returns (wd, point factors (N, 2))."""
-    g = strain_projector(fam.direction)
+    d = fam.direction
     eps0 = CORRECTION_STRAIN
     D = np.ones((n_points, 2))
-    for comp in (0, 1):
-        theta = dd * np.bincount(fam.owner, weights=weight * eps0 * g[:, comp], minlength=n_points)
+    for comp in (0, 1):  # g_comp = d_comp^2 of strain_projector, one column at a time
+        theta = dd * np.bincount(fam.owner, weights=weight * eps0 * d[:, comp] ** 2, minlength=n_points)
         with np.errstate(divide="ignore", invalid="ignore"):
             D[:, comp] = np.where(theta > 0, eps0 / theta, 1.0)
     i, j = fam.owner, fam.neighbours
-    Gd = ellipse_rule(0.5 * (D[i, 0] + D[j, 0]), 0.5 * (D[i, 1] + D[j, 1]), fam.direction)
+    Gd = ellipse_rule_of_points(np.ascontiguousarray(D[:, 0]), np.ascontiguousarray(D[:, 1]), i, j, fam.direction, True)
     return Gd * weight, D
 
 
@@ -168,7 +168,8 @@ def own_family_calibration(system: BondSystem, fam: Family, material, phi: float
     beta, c, h = solve_constants(fam, system.kind, phi, system.weight, wd, c0.a, system.dd, material.Qbar(phi), beta_study, N)
     system.wd = wd
     system.bond_energy_coeff = c
-    system.kb = 2.0 * (c + c[fam.reverse()]) / fam.length
+    rev = getattr(system, "reverse", None)
+    system.kb = 2.0 * (c + c[fam.reverse() if rev is None else rev]) / fam.length
     system.calibration = {"method": "own-family harmonic", "beta": beta}
 
 
@@ -268,23 +269,51 @@ def calibrate(system: BondSystem, fam: Family, material, phi: float, check: bool
     m = round(fam.horizon / dx, 9)
     tol = round(_tolerance_of(system.kind, fam, phi), 9)
     phi_r = round(float(phi), 12)
+    if check:  # first, before this body's arrays are allocated: the probe plate has its own
+        bulk = bulk_symbol_min(material, phi_r, m, tol)
+        if bulk < -STABILITY_TOL:
+            raise ConfigurationError(
+                "bond_constants",
+                f"calibrated constants are unstable for fibre axis {np.degrees(phi) % 180:.2f} deg from +x "
+                f"(interior lattice operator has a negative eigenvalue, {bulk:.3g} relative); use bond_constants = 'study'",
+            )
+        lam = probe_stability(material, phi_r, m, tol)
+        if lam["negative"] > 0:
+            raise ConfigurationError(
+                "bond_constants",
+                f"calibrated constants are unstable for fibre axis {np.degrees(phi) % 180:.2f} deg from +x "
+                f"(probe plate with grips and a hole: {lam['negative']} negative stiffness eigenvalues); "
+                f"use bond_constants = 'study'",
+            )
     vecs, c_tab, c_study, kind_tab, D_int, r = interior_table(material, phi_r, m, tol)
     n = 2 * r + 1
     lookup = np.full(n * n, -1, dtype=np.int64)
     lookup[(vecs[:, 0] + r) * n + (vecs[:, 1] + r)] = np.arange(len(vecs))
-    iv = np.rint(fam.xi / dx).astype(np.int64)
-    idx = lookup[(iv[:, 0] + r) * n + (iv[:, 1] + r)]
+    # lattice vector of every bond, one int32 column at a time (the build's memory peak)
+    ix = np.rint(fam.xi[:, 0] / dx).astype(np.int32)
+    ix += r
+    ix *= n
+    iy = np.rint(fam.xi[:, 1] / dx).astype(np.int32)
+    ix += iy + r
+    del iy
+    idx = lookup[ix]
+    del ix
     if np.any(idx < 0):
         raise ConfigurationError("bond_constants", "calibration needs a uniform square grid (a bond is off the lattice)")
     c_int = c_tab[idx]
+    del idx
+    system.wd = None  # replaced below; freed first (the build's memory peak)
     wd, D = exact_dilatation_weights(fam, system.weight, system.dd, N)
-    g = strain_projector(fam.direction)
-    h = system.dd * _bincount_cols(fam.owner, wd[:, None] * g, N)
+    system.wd = wd
+    d = fam.direction
+    h = np.empty((N, 3))
+    for comp, gc in enumerate((lambda: d[:, 0] ** 2, lambda: d[:, 1] ** 2, lambda: d[:, 0] * d[:, 1])):
+        h[:, comp] = system.dd * np.bincount(fam.owner, weights=wd * gc(), minlength=N)  # g of strain_projector
     Qb = material.Qbar(phi)
     a = system.constants.a
     S = np.ones((N, 2))
     for comp in (0, 1):
-        pd = np.bincount(fam.owner, weights=c_int * g[:, comp] ** 2, minlength=N)
+        pd = np.bincount(fam.owner, weights=c_int * d[:, comp] ** 4, minlength=N)  # c g_comp^2
         target = 0.5 * Qb[comp, comp] - a * h[:, comp] ** 2
         with np.errstate(divide="ignore", invalid="ignore"):
             S[:, comp] = np.where((pd > 0) & (target > 0), target / pd, 1.0)
@@ -303,11 +332,17 @@ def calibrate(system: BondSystem, fam: Family, material, phi: float, check: bool
         S = None
     else:
         # own-point factors (the energy form allows c_kj != c_jk; kb uses their sum)
-        Gb = ellipse_rule(S[i, 0], S[i, 1], fam.direction)
-        c = Gb * c_int
-    system.wd = wd
+        c = ellipse_rule_of_points(np.ascontiguousarray(S[:, 0]), np.ascontiguousarray(S[:, 1]), i, fam.neighbours, fam.direction, False)
+        c *= c_int  # G^b c_int
+    del c_int
     system.bond_energy_coeff = c
-    system.kb = 2.0 * (c + c[fam.reverse()]) / fam.length
+    system.kb = None
+    rev = getattr(system, "reverse", None)
+    kb = c[fam.reverse() if rev is None else rev]  # 2 (c_kj + c_jk) / |xi|, in place
+    kb += c
+    kb /= fam.length
+    kb *= 2.0
+    system.kb = kb
     system.calibration = {
         "method": "interior table + energy surface factors",
         "vectors": vecs,
@@ -319,23 +354,6 @@ def calibrate(system: BondSystem, fam: Family, material, phi: float, check: bool
         "horizon_factor": float(m),
         "tolerance": float(tol),
     }
-    if not check:
-        return
-    bulk = bulk_symbol_min(material, phi_r, m, tol)
-    if bulk < -STABILITY_TOL:
-        raise ConfigurationError(
-            "bond_constants",
-            f"calibrated constants are unstable for fibre axis {np.degrees(phi) % 180:.2f} deg from +x "
-            f"(interior lattice operator has a negative eigenvalue, {bulk:.3g} relative); use bond_constants = 'study'",
-        )
-    lam = probe_stability(material, phi_r, m, tol)
-    if lam["negative"] > 0:
-        raise ConfigurationError(
-            "bond_constants",
-            f"calibrated constants are unstable for fibre axis {np.degrees(phi) % 180:.2f} deg from +x "
-            f"(probe plate with grips and a hole: {lam['negative']} negative stiffness eigenvalues); "
-            f"use bond_constants = 'study'",
-        )
 
 
 # --------------------------------------------------------------------------- stability

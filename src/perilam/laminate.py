@@ -188,9 +188,24 @@ def point_stiffness(
     return C
 
 
-def ellipse_rule(fx: np.ndarray, fy: np.ndarray, direction: np.ndarray) -> np.ndarray:
-    """Bond factor from point factors along x and y (Madenci & Oterkus 2014, eq. 4.31)."""
-    return 1.0 / np.sqrt((direction[:, 0] / fx) ** 2 + (direction[:, 1] / fy) ** 2)
+@njit(cache=True)
+def ellipse_rule_of_points(px, py, owner, neighbours, direction, mean):
+    """Bond factor 1/sqrt((n_x/f_x)^2 + (n_y/f_y)^2) from factors f_x, f_y along x and y
+    (Madenci & Oterkus 2014, eq. 4.31), taken from the per-point factors px, py as the mean
+    of the bond's two points (``mean``) or the owner's alone; one pass, no temporaries."""
+    nb = len(owner)
+    out = np.empty(nb)
+    for b in range(nb):
+        i = owner[b]
+        if mean:
+            j = neighbours[b]
+            fx = 0.5 * (px[i] + px[j])
+            fy = 0.5 * (py[i] + py[j])
+        else:
+            fx = px[i]
+            fy = py[i]
+        out[b] = 1.0 / np.sqrt((direction[b, 0] / fx) ** 2 + (direction[b, 1] / fy) ** 2)
+    return out
 
 
 def surface_correction(material, body: Body, fam: Family, b: np.ndarray, c: LaminateConstants, phi: float):
@@ -227,16 +242,8 @@ def surface_correction(material, body: Body, fam: Family, b: np.ndarray, c: Lami
         del s
     del blw
     i, j = fam.owner, fam.neighbours
-    Gd = ellipse_rule(
-        0.5 * (factors["dilatation_x"][i] + factors["dilatation_x"][j]),
-        0.5 * (factors["dilatation_y"][i] + factors["dilatation_y"][j]),
-        direction,
-    )
-    Gb = ellipse_rule(
-        0.5 * (factors["energy_x"][i] + factors["energy_x"][j]),
-        0.5 * (factors["energy_y"][i] + factors["energy_y"][j]),
-        direction,
-    )
+    Gd = ellipse_rule_of_points(factors["dilatation_x"], factors["dilatation_y"], i, j, direction, True)
+    Gb = ellipse_rule_of_points(factors["energy_x"], factors["energy_y"], i, j, direction, True)
     return Gd, Gb, factors
 
 
@@ -261,8 +268,12 @@ def build_bond_system(
     else:
         Gd = Gb = np.ones(fam.n_bonds)
         factors = {}
-    rev = fam.reverse()
-    kb = 2.0 * c.horizon * Gb * (b + b[rev]) * w
+    rev = fam.reverse().astype(np.int32)
+    kb = b[rev]  # 2 delta G^b (b_kj + b_jk) w, in place: the build's memory peak
+    kb += b
+    kb *= Gb
+    kb *= w
+    kb *= 2.0 * c.horizon
     s_t, s_c = critical_stretch_tables(material)
     fail_class = failure_classes(kind, body.region, fam.owner, fam.neighbours)
     system = BondSystem(
@@ -282,8 +293,12 @@ def build_bond_system(
         constants=c,
         point_factors=factors,
     )
-    system.bond_energy_coeff = c.horizon * Gb * b * w * fam.length  # for point_stiffness
-    system.reverse = rev.astype(np.int32)  # bond j->k of each bond k->j
+    b *= Gb  # delta G^b b w |xi| for point_stiffness, in place
+    b *= w
+    b *= fam.length
+    b *= c.horizon
+    system.bond_energy_coeff = b
+    system.reverse = rev  # bond j->k of each bond k->j
     return system
 
 

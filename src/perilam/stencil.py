@@ -54,16 +54,18 @@ class StencilLayout:
         lin = iy * nx + ix
         if np.any(np.diff(lin) <= 0):  # points must be in strict row-major order
             return None
-        own = np.repeat(np.arange(n, dtype=np.int64), np.diff(offsets))
-        nbr = neighbours.astype(np.int64)
-        up = nbr > own
-        k, j = own[up], nbr[up]
-        del own, nbr
-        ox, oy = ix[j] - ix[k], iy[j] - iy[k]
+        own = np.repeat(np.arange(n, dtype=np.int32), np.diff(offsets))
+        up = neighbours > own
+        k, j = own[up], neighbours[up]
+        del own
+        ix32, iy32 = ix.astype(np.int32), iy.astype(np.int32)
+        ox, oy = ix32[j] - ix32[k], iy32[j] - iy32[k]
+        del ix32, iy32
         reach = int(max(np.abs(ox).max(initial=0), oy.max(initial=0), 1))
         code = oy * (2 * reach + 1) + (ox + reach)
+        del ox, oy, j
         uniq, inverse = np.unique(code, return_inverse=True)
-        del code, j
+        del code
         if len(uniq) > MAX_OFFSETS:
             return None
         self = cls()
@@ -82,7 +84,11 @@ class StencilLayout:
         self.point = np.full(self.n_slots, -1, dtype=np.int32)  # point of each slot
         self.point[self.slot] = np.arange(n, dtype=np.int32)
         self.up_idx = np.flatnonzero(up)  # directed bonds k -> j with j > k
-        self.flat = (inverse.astype(np.int64) * self.n_slots + self.slot[k]).astype(np.int64)
+        flat = inverse.astype(np.int64)  # (offset, slot of k) of every pair, flattened
+        del inverse
+        flat *= self.n_slots
+        flat += self.slot[k]
+        self.flat = flat
         stripes = (ny + reach - 1) // reach
         self.n_stripes = stripes
         self.phase_stripes = np.concatenate([np.arange(p, stripes, 3, dtype=np.int64) for p in range(3)])
