@@ -61,6 +61,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--horizon-factor", type=float, default=4.0)
     ap.add_argument("--bond-constants", default="study", choices=["study", "calibrated"],
                     help="the study's case uses the study's constants (default); calibrated adds its build memory")
+    ap.add_argument("--layout", default="auto", choices=["auto", "stencil", "pairs", "directed"],
+                    help="kernel layout of InternalForce (same equations; for comparing layouts)")
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--stop-after", type=int, default=0,
                     help="time only the first K steps of the case (built with --steps); "
@@ -70,13 +72,13 @@ def main(argv=None) -> dict:
     from perilam.scenarios.cutting import CuttingCase, build_cutting
 
     with Timer() as tw:  # JIT warm-up on the same code path
-        w = build_cutting(CuttingCase(fiber_angle_deg=args.angle, n=40, horizon_factor=args.horizon_factor, steps=5, bond_constants=args.bond_constants))
+        w = build_cutting(CuttingCase(fiber_angle_deg=args.angle, n=40, horizon_factor=args.horizon_factor, steps=5, bond_constants=args.bond_constants, kernel_layout=args.layout))
         w.run(progress=False)
         del w
     log(f"warm-up (JIT / cache load): {tw.s:.2f} s")
 
     with Timer() as tb:
-        sim = build_cutting(CuttingCase(fiber_angle_deg=args.angle, n=args.n, horizon_factor=args.horizon_factor, steps=args.steps, bond_constants=args.bond_constants))
+        sim = build_cutting(CuttingCase(fiber_angle_deg=args.angle, n=args.n, horizon_factor=args.horizon_factor, steps=args.steps, bond_constants=args.bond_constants, kernel_layout=args.layout))
     rss_build = peak_rss_mb()
     nb, npts = sim.system.n_bonds, sim.system.n_points
     log(f"build {tb.s:.2f} s: {npts} points, {nb} directed bonds ({nb / npts:.1f}/point), peak RSS {rss_build:.0f} MB")
@@ -93,6 +95,7 @@ def main(argv=None) -> dict:
     fig = {
         "bench": "cutting",
         "bond_constants": args.bond_constants,
+        "kernel_layout": sim.internal.layout_name,
         "n": args.n,
         "horizon_factor": args.horizon_factor,
         "fiber_angle_deg": args.angle,

@@ -41,7 +41,8 @@ def tension_case(cfg: TensionConfig):
 def cutting_case(cfg: CuttingConfig):
     from .scenarios.cutting import CuttingCase
 
-    keys = [k for k in CuttingCase.__dataclass_fields__ if k not in ("material",)]
+    # kernel_layout is a developer's choice (same equations), not a run setting: default
+    keys = [k for k in CuttingCase.__dataclass_fields__ if k not in ("material", "kernel_layout")]
     d = {k: getattr(cfg, k) for k in keys}
     return CuttingCase(material=cfg.material.build(), **d)
 

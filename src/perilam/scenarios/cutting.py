@@ -66,6 +66,7 @@ class CuttingCase:
     surface_correction: bool = True
     bond_constants: str = "calibrated"
     solver: str = "adr"
+    kernel_layout: str = "auto"  # InternalForce layout: auto, stencil, pairs, directed (same equations)
     material: object = field(default_factory=Lamina)
 
     @property
@@ -256,7 +257,7 @@ def build_cutting(case: CuttingCase) -> Simulation:
     body = body.subset(~((d < r_sh) & (body.x[:, 1] > case.cut_line) & body.is_material))
     phi = cutting_phi(case.fiber_angle_deg)
     fam, system = assemble(mat, body, case.horizon_factor, phi, case.tolerance_deg, case.surface_correction, case.bond_constants)
-    internal = InternalForce(system, failure=case.failure)
+    internal = InternalForce(system, failure=case.failure, layout=case.kernel_layout)
     lam = fictitious_density(system, extra=tool.stiffness_bound())
     solver = AdaptiveDynamicRelaxation(case.steps) if case.solver == "adr" else VelocityVerlet(case.steps, mat.density)
     loading = CuttingLoading(case, body, tool)
