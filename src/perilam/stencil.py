@@ -133,6 +133,12 @@ def gather_force(F0, F1, slot, force):
         force[i, 1] = F1[slot[i]]
 
 
+# The two kernels repeat their per-row, per-offset set-up (offset constants, the four
+# displacement views) and the bond geometry on purpose, as the pair kernels of
+# ``laminate`` do: each loop body stays one flat block that LLVM vectorises, and the
+# geometry helper tried there measured 25 % slower.
+
+
 @njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
 def stencil_dilatation_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure, dd,
                               ncol, nx, ny, reach, phase_ptr, phase_stripes, point, n_broken, TH, scratch):
