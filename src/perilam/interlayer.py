@@ -75,6 +75,8 @@ class InterlayerBonds:
     exists: np.ndarray = None  # (n_o, n_slots) bool: the bond (o, slot) is one
     plane_class: np.ndarray = None  # (n_o, n_slots) int8 failure class (FAIL_NEVER where no bond)
     entry_plane: np.ndarray = None  # (ne,) flat (o, slot) index of each CSR entry
+    half_shift: np.ndarray = None  # shifts > 0: the offsets come in pairs +-o of one area
+    half_area: np.ndarray = None  # their a_o, mm^2
 
     @property
     def n_interfaces(self) -> int:
@@ -150,6 +152,11 @@ def _slot_grid(b: InterlayerBonds, x: np.ndarray, dx: float, owner: np.ndarray) 
     pc = np.full(len(uniq) * b.n_slots, FAIL_NEVER, np.int8)
     pc[b.entry_plane] = b.fail_class
     b.plane_class = pc.reshape(len(uniq), b.n_slots)
+    pos = b.shift > 0
+    pair = {int(h): a for h, a in zip(b.shift, b.offset_area)}
+    if b.shift[0] != 0 or any(pair.get(-int(h)) != a for h, a in zip(b.shift[pos], b.offset_area[pos])):
+        raise ValueError("interlayer: the bond offsets must come in pairs +-o of one area")
+    b.half_shift, b.half_area = b.shift[pos], b.offset_area[pos]
     b.slot_area = np.zeros(b.n_slots)
     b.slot_area[b.slot] = np.bincount(owner, weights=b.area, minlength=b.m)
 
@@ -173,12 +180,25 @@ def scatter_slip(u, m, slot, n_if, S):
             S[i, 1, k] = u[hi + l, 1] - u[lo + l, 1]
 
 
+#: slots per block of the slot kernels: a block's traction sums stay in L1 while every
+#: offset streams over it
+BLOCK = 256
+
+# In the three slot kernels every array a block touches is a slice walked from 0 (``for c
+# in range(nb)``): that is the loop LLVM vectorises; indexing the whole arrays at k + h
+# instead ran scalar, 5x slower (measured on the 150 x 300 laminate of bench/laminate.py).
+
+
 @njit(parallel=True, fastmath=True, cache=True)
-def slot_traction_intact(S, shift, offset_area, slot_area, T):
+def slot_traction_intact(S, half_shift, half_area, self_area, slot_area, T):
     """T_l = 1/2 (A_l s_l + sum_o a_o s_{l+o}) with every bond intact: empty slots carry
-    s = 0, so the sum over all offsets is the sum over l's bonds (module docstring)."""
+    s = 0, so the sum over all offsets is the sum over l's bonds (module docstring).  The
+    offsets come in pairs +-o of one area (``half_shift``, ``half_area``: the halves with
+    shift > 0; ``self_area``: the offset 0), so a pair costs one product.  Blocks of slots
+    in parallel; in a block, offset pair after pair, one contiguous pass (SIMD)."""
     n_if, _, n = S.shape
-    pad = int(np.abs(shift).max())
+    pad = int(np.abs(half_shift).max()) if len(half_shift) else 0
+    n_blocks = (n - 2 * pad + BLOCK - 1) // BLOCK
     for i in range(n_if):
         # one view per statement: numba 0.68 drops the writes through views unpacked from a
         # tuple inside a parallel loop (measured: all zeros)
@@ -186,38 +206,71 @@ def slot_traction_intact(S, shift, offset_area, slot_area, T):
         sy = S[i, 1]
         tx = T[i, 0]
         ty = T[i, 1]
-        for k in prange(pad, n - pad):
-            ax = slot_area[k] * sx[k]
-            ay = slot_area[k] * sy[k]
-            for o in range(len(shift)):
-                h = shift[o]
-                ax += offset_area[o] * sx[k + h]
-                ay += offset_area[o] * sy[k + h]
-            tx[k] = 0.5 * ax
-            ty[k] = 0.5 * ay
+        for q in prange(n_blocks):
+            k0 = pad + q * BLOCK
+            k1 = min(k0 + BLOCK, n - pad)
+            nb = k1 - k0
+            bx = tx[k0:k1]
+            by = ty[k0:k1]
+            al = slot_area[k0:k1]
+            x0 = sx[k0:k1]
+            y0 = sy[k0:k1]
+            for c in range(nb):
+                bx[c] = (al[c] + self_area) * x0[c]
+                by[c] = (al[c] + self_area) * y0[c]
+            for o in range(len(half_shift)):
+                h = half_shift[o]
+                a = half_area[o]
+                xp = sx[k0 + h:k1 + h]
+                xm = sx[k0 - h:k1 - h]
+                for c in range(nb):
+                    bx[c] += a * (xp[c] + xm[c])
+                yp = sy[k0 + h:k1 + h]
+                ym = sy[k0 - h:k1 - h]
+                for c in range(nb):
+                    by[c] += a * (yp[c] + ym[c])
+            for c in range(nb):
+                bx[c] *= 0.5
+                by[c] *= 0.5
 
 
 @njit(parallel=True, fastmath=True, cache=True)
 def slot_traction(S, shift, offset_area, R, T):
-    """T_l = 1/2 sum_o a_o R_o,l (s_l + s_{l+o}) with R = 1 - D (0 where no bond)."""
+    """T_l = 1/2 sum_o a_o R_o,l (s_l + s_{l+o}) with R = 1 - D (0 where no bond); blocked
+    as ``slot_traction_intact``."""
     n_if, _, n = S.shape
     pad = int(np.abs(shift).max())
+    n_blocks = (n - 2 * pad + BLOCK - 1) // BLOCK
     for i in range(n_if):
         sx = S[i, 0]
         sy = S[i, 1]
         tx = T[i, 0]
         ty = T[i, 1]
         Ri = R[i]
-        for k in prange(pad, n - pad):
-            ax = 0.0
-            ay = 0.0
+        for q in prange(n_blocks):
+            k0 = pad + q * BLOCK
+            k1 = min(k0 + BLOCK, n - pad)
+            nb = k1 - k0
+            bx = tx[k0:k1]
+            by = ty[k0:k1]
+            x0 = sx[k0:k1]
+            y0 = sy[k0:k1]
+            for c in range(nb):
+                bx[c] = 0.0
+                by[c] = 0.0
             for o in range(len(shift)):
                 h = shift[o]
-                w = offset_area[o] * Ri[o, k]
-                ax += w * (sx[k] + sx[k + h])
-                ay += w * (sy[k] + sy[k + h])
-            tx[k] = 0.5 * ax
-            ty[k] = 0.5 * ay
+                a = offset_area[o]
+                r = Ri[o, k0:k1]
+                xh = sx[k0 + h:k1 + h]
+                yh = sy[k0 + h:k1 + h]
+                for c in range(nb):
+                    bx[c] += a * r[c] * (x0[c] + xh[c])
+                for c in range(nb):
+                    by[c] += a * r[c] * (y0[c] + yh[c])
+            for c in range(nb):
+                bx[c] *= 0.5
+                by[c] *= 0.5
 
 
 @njit(parallel=True, fastmath=True, cache=True)
@@ -225,16 +278,27 @@ def slot_slip(S, shift, exists, G):
     """|g| = |1/2 (s_l + s_{l+o})| of every bond (o, slot), 0 where no bond: G (n_if, n_o, n_slots)."""
     n_if, _, n = S.shape
     pad = int(np.abs(shift).max())
+    n_blocks = (n - 2 * pad + BLOCK - 1) // BLOCK
     for i in range(n_if):
         sx = S[i, 0]
         sy = S[i, 1]
         Gi = G[i]
-        for k in prange(pad, n - pad):
+        for q in prange(n_blocks):
+            k0 = pad + q * BLOCK
+            k1 = min(k0 + BLOCK, n - pad)
+            nb = k1 - k0
+            x0 = sx[k0:k1]
+            y0 = sy[k0:k1]
             for o in range(len(shift)):
                 h = shift[o]
-                gx = 0.5 * (sx[k] + sx[k + h])
-                gy = 0.5 * (sy[k] + sy[k + h])
-                Gi[o, k] = np.sqrt(gx * gx + gy * gy) if exists[o, k] else 0.0
+                e = exists[o, k0:k1]
+                g = Gi[o, k0:k1]
+                xh = sx[k0 + h:k1 + h]
+                yh = sy[k0 + h:k1 + h]
+                for c in range(nb):
+                    gx = 0.5 * (x0[c] + xh[c])
+                    gy = 0.5 * (y0[c] + yh[c])
+                    g[c] = np.sqrt(gx * gx + gy * gy) * e[c]
 
 
 @njit(parallel=True, cache=True)
@@ -339,7 +403,7 @@ class InterlayerForce(ForceTerm):
         b = self.b
         scatter_slip(state.u, b.m, b.slot, b.n_interfaces, self.S)
         if self.laws is None:
-            slot_traction_intact(self.S, b.shift, b.offset_area, b.slot_area, self.T)
+            slot_traction_intact(self.S, b.half_shift, b.half_area, b.offset_area[0], b.slot_area, self.T)
         else:
             slot_slip(self.S, b.shift, b.exists, self.G)
             fc = b.plane_class.ravel()
