@@ -14,8 +14,17 @@ A tool point j and a workpiece point k closer than r_sh repel each other with
     f_sh = (y_j - y_k)/|y_j - y_k| * min(0, c_sh (|y_j - y_k| / r_sh - 1))      [N/mm^6]
 
 integrated as force density sum_j f_sh V_j on k.  Optional Coulomb friction adds a
-tangential force of at most mu |f_sh| against the relative sliding of k on the tool
-(regularised over a small slip so that the quasi-static iteration stays smooth).
+tangential force of at most mu |f_sh| against the relative sliding w of k on the tool,
+regularised over a slip of 1e-3 dx so that the quasi-static iteration stays smooth:
+
+    f_t = -mu |f_n| w_t / max(|w_t|, slip),   w_t the part of w along the tool surface.
+
+The sliding w is that of the current tool increment (docs/model.md "Friction"): with
+relaxed increments (more than one solver step each) w = (u_k - u_k^ref) - (tip - tip^ref),
+the motion of k since the increment began less the tool's, so that it stays defined once
+the increment has relaxed (the solver's velocity is then zero); with the study's schedule,
+the tool moved at every step, w = v_k - v_tool, the velocity of the last step less the
+tool's mean velocity per step.
 """
 from __future__ import annotations
 
@@ -168,7 +177,8 @@ def penetration(p0, p1, wedge):
 
 
 @njit(parallel=True, cache=True)
-def contact_kernel(x, u, v, active, tip, tool_v, grid_origin, cell, nx, ny, start, tpts, r_sh, c_sh, vol_tool, mu, slip, wedge, force, out):
+def contact_kernel(x, u, v, u_ref, use_ref, active, tip, tool_d, grid_origin, cell, nx, ny, start, tpts, r_sh, c_sh, vol_tool, mu, slip,
+                   wedge, force, out):
     """Add short-range tool forces to force density (docs/model.md contact formula) and
     return the total force on the tool in out[k] per point (N/mm^3, to be summed * V).
 
@@ -211,9 +221,14 @@ def contact_kernel(x, u, v, active, tip, tool_v, grid_origin, cell, nx, ny, star
                     f0 += fn * e0
                     f1 += fn * e1
                     if mu > 0.0:
-                        # relative sliding velocity of k on the tool, tangential part
-                        w0 = v[k, 0] - tool_v[0]
-                        w1 = v[k, 1] - tool_v[1]
+                        # sliding of k on the tool in this increment (module docstring):
+                        # u - u_ref less the tool's motion, or v less its velocity
+                        if use_ref:
+                            w0 = u[k, 0] - u_ref[k, 0] - tool_d[0]
+                            w1 = u[k, 1] - u_ref[k, 1] - tool_d[1]
+                        else:
+                            w0 = v[k, 0] - tool_d[0]
+                            w1 = v[k, 1] - tool_d[1]
                         wn = w0 * e0 + w1 * e1
                         t0 = w0 - wn * e0
                         t1 = w1 - wn * e1
@@ -255,7 +270,10 @@ class ToolContact:
         self.vol = dx * dx * thickness
         self.slip = 1e-3 * dx
         self.tip = np.zeros(2)
-        self.velocity = np.zeros(2)
+        self.velocity = np.zeros(2)  # the tool's mean velocity per solver step (the study's schedule)
+        # relaxed increments: the displacements and the tip when the increment began
+        self.u_ref: np.ndarray | None = None
+        self.tip_ref = np.zeros(2)
         g = geometry
         apex = g.eroded_apex(g.edge_radius)
         (nr, nc), r, c = g.normals, g.rake_dir, g.clearance_dir
@@ -277,10 +295,21 @@ class ToolContact:
         # tool points in range plus the penetration penalty (slope c_sh V / r_sh)
         return 2.0 * (self.max_neighbours() + 2) * self.c_sh * self.vol / self.r_sh * (1.0 + self.mu)
 
+    def begin_increment(self, u: np.ndarray, tip_before: np.ndarray) -> None:
+        """A relaxed increment begins: friction takes the sliding from here (u, and the tip
+        before the tool moved)."""
+        if self.u_ref is None or self.u_ref.shape != u.shape:
+            self.u_ref = np.empty_like(u)
+        self.u_ref[:] = u
+        self.tip_ref = np.array(tip_before, dtype=np.float64)
+
     def apply(self, x, u, v, active, force, scratch) -> np.ndarray:
         g = self.grid
+        use_ref = self.u_ref is not None
+        u_ref = self.u_ref if use_ref else u
+        tool_d = self.tip - self.tip_ref if use_ref else self.velocity
         contact_kernel(
-            x, u, v, active, self.tip, self.velocity, g.origin, g.cell, g.shape[0], g.shape[1], g.start, g.points,
+            x, u, v, u_ref, use_ref, active, self.tip, tool_d, g.origin, g.cell, g.shape[0], g.shape[1], g.start, g.points,
             self.r_sh, self.c_sh, self.vol, self.mu, self.slip, self.wedge, force, scratch,
         )
         return scratch

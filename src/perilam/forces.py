@@ -73,8 +73,18 @@ class ContactForce(ForceTerm):
         self.total = (0.0, 0.0)
 
     def add(self, n, state, force):
-        # the velocity enters the friction direction only
+        # the velocity and the increment's reference enter the friction direction only
         f = self.tool.apply(self.x, state.u, state.v, self.active, force, self.scratch)
         sx, sy, ss = contact_totals(f)
         self.total = (sx, sy)
         self.load_norm = float(np.sqrt(ss))
+
+    def state(self) -> dict:
+        """With friction over relaxed increments: where the increment began."""
+        if self.tool.u_ref is None:
+            return {}
+        return {"u_ref": self.tool.u_ref.copy(), "tip_ref": self.tool.tip_ref.copy()}
+
+    def set_state(self, d: dict) -> None:
+        if "u_ref" in d:
+            self.tool.begin_increment(np.asarray(d["u_ref"]), np.asarray(d["tip_ref"]))

@@ -31,16 +31,22 @@ def _state(sim):
     ]
 
 
-@pytest.mark.parametrize("case", ["tension-adr", "tension-verlet", "cutting-adr"])
+@pytest.mark.parametrize("case", ["tension-adr", "tension-verlet", "cutting-adr", "cutting-friction"])
 def test_resume_across_increment_boundaries(tmp_path, case):
     """Stop just before, at and after the start of an increment (where the tension
     loading adds its predictor), checkpoint, load into a fresh build, finish: same bits.
-    Cutting: the tool position and the kernels' derived per-bond arrays must follow."""
+    Cutting: the tool position and the kernels' derived per-bond arrays must follow;
+    with friction over increments of 30 steps, the increment's reference too (stops inside
+    an increment and on its first step)."""
     scenario, solver = case.split("-")
     if scenario == "tension":
         cfg = _cfg(solver=solver)
         per = cfg.steps // cfg.increments
         stops = (per - 1, per, per + 1, 2 * per)
+    elif solver == "friction":
+        cfg = config.parse(dict(scenario="cutting", n=40, depth=0.6, cut_length=1.0, steps=300, substeps=30, relax_tolerance=0.0, friction=0.3,
+                                output=dict(vtu=False, plots=False, progress=False)))
+        stops = (45, 60)
     else:
         cfg = config.parse(dict(scenario="cutting", n=40, depth=0.6, cut_length=1.0, steps=300, substeps=1, relax_tolerance=0.0, solver=solver,
                                 output=dict(vtu=False, plots=False, progress=False)))

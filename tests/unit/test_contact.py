@@ -68,6 +68,32 @@ def test_coulomb_friction_opposes_sliding_with_mu_times_the_normal_force():
     assert np.linalg.norm(tangential) == pytest.approx(0.3 * np.linalg.norm(normal), rel=0.05)
 
 
+def test_friction_of_a_relaxed_increment_acts_at_rest_against_the_increments_sliding():
+    """With relaxed increments the solver's velocity is zero once an increment has relaxed;
+    friction must then still oppose the sliding of the increment, (u - u_ref) less the
+    tool's motion, with mu times the normal force: a point that slid 0.02 mm up the rake
+    face while the tool stood still, and one that stood still while the tool moved 0.02 mm
+    down along the face, feel the same friction, up the face on the tool."""
+    g = ToolGeometry(25.0, 20.0)
+    tool = ToolContact(g, dx=0.1, thickness=1.0, r_sh=0.1, c_sh=1.0e6, rake_length=1.0, clearance_length=0.5, mu=0.3, layers=1)
+    r = g.rake_dir
+    nr, _ = g.normals
+    x = (0.5 * r - 0.04 * nr)[None, :]  # 0.04 mm outside the rake face
+    at_rest = np.zeros_like(x)
+    f_stick, f_up, f_tool, s = np.zeros_like(x), np.zeros_like(x), np.zeros_like(x), np.zeros_like(x)
+    tool.begin_increment(np.zeros_like(x), tool.tip)
+    tool.apply(x, np.zeros_like(x), at_rest, np.ones(1, bool), f_stick, s)  # no sliding yet: no friction
+    tool.begin_increment(-0.02 * r[None, :], tool.tip)  # the point has slid 0.02 mm up the face since
+    tool.apply(x, np.zeros_like(x), at_rest, np.ones(1, bool), f_up, s)
+    tool.tip_ref = tool.tip + 0.02 * r  # the tool moved 0.02 mm down the face, the point stood
+    tool.begin_increment(np.zeros_like(x), tool.tip_ref)
+    tool.apply(x, np.zeros_like(x), at_rest, np.ones(1, bool), f_tool, s)
+    tangential = (f_up - f_stick)[0]
+    assert tangential @ r < 0  # on the point: down the face, against its sliding
+    assert np.linalg.norm(tangential) == pytest.approx(0.3 * np.linalg.norm(f_stick[0]), rel=0.05)
+    np.testing.assert_allclose(f_tool, f_up, rtol=1e-12)
+
+
 @pytest.mark.parametrize("r_e", [0.0, 0.05])
 def test_a_point_inside_the_rigid_tool_is_pushed_out_through_the_nearer_face(r_e):
     g = ToolGeometry(25.0, 20.0, r_e)

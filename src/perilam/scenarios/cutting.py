@@ -75,8 +75,13 @@ class CuttingLoading(Loading):
 
     def prescribe(self, n: int, u: np.ndarray) -> None:
         self.inc.begin(n)
+        before = self.start_tip - np.array([self.increment * self.inc.k, 0.0])  # the tip as the increment began
+        moved = n == 0 or not np.array_equal(self.tool.tip, self.start_tip - np.array([self.travel(), 0.0]))
         self._place_tool()
-        # mean tool velocity per pseudo-time step (enters only the friction direction)
+        if self.tool.mu > 0 and self.case.substeps > 1 and moved:
+            # friction takes the sliding of the increment from here (contact.py)
+            self.tool.begin_increment(u, before)
+        # mean tool velocity per pseudo-time step (the friction direction of the study's schedule)
         self.tool.velocity = np.array([-self.case.cut_length / self.case.steps, 0.0])
 
     def measure(self, n, state, internal, solver) -> dict:
