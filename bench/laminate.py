@@ -7,7 +7,9 @@ Each case runs elastic (``--no-failure``) through the CLI in its own process (pe
 the child's VmHWM, bench/memory.py).  Prints one JSON line: per case wall_s (the step
 loop, summary.json's wall_time_s), bonds/s (in-ply bonds times steps per second; the
 laminate's interlayer bonds come on top), peak_rss_mb; and the ratios the issue sets
-targets for: wall <= 10 x the single ply, memory <= 8 x single ply + 20 %.
+targets for: wall <= 10 x the single ply, memory <= 8 x single ply + 20 %.  ``--repeat R``
+runs each case R times, alternating, and takes each case's best wall (a shared machine's
+run-to-run spread is larger than the margin to the target); ``all_wall_s`` lists them.
 """
 from __future__ import annotations
 
@@ -27,17 +29,25 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--layup", default="0/45/-45/90s")
     ap.add_argument("--threads", type=int, default=int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1)))
+    ap.add_argument("--repeat", type=int, default=1, help="runs of each case, alternating; the best wall of each counts")
     a = ap.parse_args()
     base = ["tension", "--nx", str(a.nx), "--ny", str(2 * a.nx), "--steps", str(a.steps), "--no-failure"]
     cases = {"single_ply": base + ["--fiber-angle", "0"], "laminate": base + ["--layup", a.layup]}
     figures = {"nx": a.nx, "ny": 2 * a.nx, "steps": a.steps, "layup": a.layup}
-    for name, argv in cases.items():
-        log(f"{name}: perilam {' '.join(argv)}")
-        rss, s = measure(argv, a.threads)
-        wall = s["wall_time_s"]
-        figures[name] = {"wall_s": round(wall, 2), "bonds_per_s": s["n_bonds"] * s["steps"] / wall, "peak_rss_mb": round(rss, 1),
-                         "n_points": s["n_points"], "n_bonds": s["n_bonds"], "n_plies": s["n_plies"], "kernel_layout": s["kernel_layout"]}
-        log(f"  {figures[name]}")
+    walls = {name: [] for name in cases}
+    for _ in range(max(1, a.repeat)):  # alternating, so a machine's slow spell hits both cases
+        for name, argv in cases.items():
+            log(f"{name}: perilam {' '.join(argv)}")
+            rss, s = measure(argv, a.threads)
+            wall = s["wall_time_s"]
+            walls[name].append(round(wall, 2))
+            if wall > min(walls[name]):
+                continue
+            figures[name] = {"wall_s": round(wall, 2), "bonds_per_s": s["n_bonds"] * s["steps"] / wall, "peak_rss_mb": round(rss, 1),
+                             "n_points": s["n_points"], "n_bonds": s["n_bonds"], "n_plies": s["n_plies"], "kernel_layout": s["kernel_layout"]}
+            log(f"  {figures[name]}")
+    for name in cases:
+        figures[name]["all_wall_s"] = walls[name]
     one, lam = figures["single_ply"], figures["laminate"]
     n = lam["n_plies"]
     figures["wall_ratio"] = round(lam["wall_s"] / one["wall_s"], 2)
