@@ -40,14 +40,14 @@ def main() -> None:
             log(f"{name}: perilam {' '.join(argv)}")
             rss, s = measure(argv, a.threads)
             wall = s["wall_time_s"]
-            walls[name].append(round(wall, 2))
+            walls[name].append(wall)
             if wall > min(walls[name]):
                 continue
             figures[name] = {"wall_s": round(wall, 2), "bonds_per_s": s["n_bonds"] * s["steps"] / wall, "peak_rss_mb": round(rss, 1),
                              "n_points": s["n_points"], "n_bonds": s["n_bonds"], "n_plies": s["n_plies"], "kernel_layout": s["kernel_layout"]}
             log(f"  {figures[name]}")
     for name in cases:
-        figures[name]["all_wall_s"] = walls[name]
+        figures[name]["all_wall_s"] = [round(w, 2) for w in walls[name]]
     one, lam = figures["single_ply"], figures["laminate"]
     n = lam["n_plies"]
     figures["wall_ratio"] = round(lam["wall_s"] / one["wall_s"], 2)
