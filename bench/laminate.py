@@ -16,11 +16,34 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from _common import emit, log, machine  # noqa: E402
 from memory import measure  # noqa: E402
+
+
+def _term_ms(nx: int, **ply) -> dict:
+    """Best of 10 calls, ms, of each force term of the bench's plate (elastic, random
+    displacements of 1e-4 mm): where a step's time goes, ply against laminate."""
+    import numpy as np
+
+    from perilam import job
+    from perilam.config import TensionConfig
+
+    sim = job.build(TensionConfig(nx=nx, ny=2 * nx, steps=10, failure=False, output={"progress": False}, **ply))
+    st = sim.state
+    st.u[:] = 1e-4 * np.random.default_rng(0).standard_normal(st.u.shape)
+    out = {}
+    for term in sim.terms:
+        ts = []
+        for _ in range(11):
+            t0 = time.perf_counter()
+            term.write(0, st, st.force)
+            ts.append(time.perf_counter() - t0)
+        out[term.name] = round(1e3 * min(ts[1:]), 2)
+    return out
 
 
 def main() -> None:
@@ -30,6 +53,7 @@ def main() -> None:
     ap.add_argument("--layup", default="0/45/-45/90s")
     ap.add_argument("--threads", type=int, default=int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1)))
     ap.add_argument("--repeat", type=int, default=1, help="runs of each case, alternating; the best wall of each counts")
+    ap.add_argument("--profile", action="store_true", help="also: best ms per step of each force term of both cases, in process")
     a = ap.parse_args()
     base = ["tension", "--nx", str(a.nx), "--ny", str(2 * a.nx), "--steps", str(a.steps), "--no-failure"]
     cases = {"single_ply": base + ["--fiber-angle", "0"], "laminate": base + ["--layup", a.layup]}
@@ -48,6 +72,9 @@ def main() -> None:
             log(f"  {figures[name]}")
     for name in cases:
         figures[name]["all_wall_s"] = [round(w, 2) for w in walls[name]]
+    if a.profile:
+        figures["term_ms"] = {"single_ply": _term_ms(a.nx, fiber_angle_deg=0.0), "laminate": _term_ms(a.nx, layup=a.layup)}
+        log(f"  per step, ms: {figures['term_ms']}")
     one, lam = figures["single_ply"], figures["laminate"]
     n = lam["n_plies"]
     figures["wall_ratio"] = round(lam["wall_s"] / one["wall_s"], 2)

@@ -19,23 +19,16 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(ROOT / "docs"))
 
-from perilam import config, job  # noqa: E402
+from perilam import config  # noqa: E402
+from sensitivity_cutting import run  # noqa: E402  (the same predictive default cut)
 
 DOC = ROOT / "docs" / "cutting_terms.md"
-OFF = {"output": {"vtu": False, "plots": False, "progress": False}}
-
-
-def run(n: int, angle: float, friction: float, radius: float) -> tuple[dict, float]:
-    cfg = config.CuttingConfig(n=n, fiber_angle_deg=angle, friction=friction, edge_radius=radius, **OFF)
-    t0 = time.perf_counter()
-    s = job.run(cfg).summary
-    return s, time.perf_counter() - t0
 
 
 def main() -> int:
@@ -66,7 +59,7 @@ def main() -> int:
     for ang in angles:
         base = None
         for label, mu, r in cases:
-            s, wall = run(a.n, ang, mu, r)
+            s, wall = run(a.n, ang, friction=mu, edge_radius=r)
             fc, ft = s["mean_cutting_force_N"], s["mean_thrust_force_N"]
             cc, ct = s["cutting_force_ci95_N"], s["thrust_force_ci95_N"]
             if base is None:

@@ -29,8 +29,10 @@ TOUGHNESS = ("G_ft", "G_fc", "G_mt", "G_mc")
 FACTORS = (0.5, 2.0)
 
 
-def run(n: int, angle: float, material: dict) -> tuple[dict, float]:
-    cfg = config.CuttingConfig(n=n, fiber_angle_deg=angle, material=material, **OFF)
+def run(n: int, angle: float, **overrides) -> tuple[dict, float]:
+    """The predictive default cut at ``n`` and ``angle`` with config ``overrides``: its
+    summary and wall time (s).  docs/cutting_terms.py runs its cases through it too."""
+    cfg = config.CuttingConfig(n=n, fiber_angle_deg=angle, **overrides, **OFF)
     t0 = time.perf_counter()
     s = job.run(cfg).summary
     return s, time.perf_counter() - t0
@@ -55,7 +57,7 @@ def main() -> int:
              "|---|---|---|---|---|---|---|---|"]
     verdict = []
     for ang in angles:
-        base, wall = run(a.n, ang, {})
+        base, wall = run(a.n, ang)
         fc0, ci0 = base["mean_cutting_force_N"], base["cutting_force_ci95_N"]
         lines.append(f"| {ang:g} | (defaults) | 1 | {fc0:.2f} +- {ci0:.2f} | {base['mean_thrust_force_N']:.2f} +- "
                      f"{base['thrust_force_ci95_N']:.2f} | - | {base['equilibrium_imbalance']:.3f} | {wall:.0f} |")
@@ -63,7 +65,7 @@ def main() -> int:
         for g in TOUGHNESS:
             moved, rels = [], []
             for f in FACTORS:
-                s, wall = run(a.n, ang, {g: getattr(defaults, g) * f})
+                s, wall = run(a.n, ang, material={g: getattr(defaults, g) * f})
                 fc = s["mean_cutting_force_N"]
                 rel = (fc - fc0) / fc0
                 moved.append(abs(fc - fc0) > ci0 + s["cutting_force_ci95_N"])

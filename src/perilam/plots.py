@@ -274,22 +274,21 @@ def layup_sweep_figures(out: Path, table: dict) -> list[Path]:
                                           ("mean_thrust_force_N", "thrust_force_ci95_N", "$F_t$"))):
         e = val(err)
         ax.bar(at + (i - 0.5) * 0.38, val(key), 0.36, yerr=np.where(np.isfinite(e), e, 0.0), capsize=3, label=label)
-    ax.set_xticks(at, names)
-    ax.set_ylabel("mean force (N)")
-    ax.set_title("mean tool forces per layup (bars: 95 % of the mean)")
-    ax.grid(alpha=0.3, axis="y")
-    ax.legend()
-    _save(fig, p)
-    pics.append(p)
+    pics.append(_finish_bars(fig, ax, at, names, "mean force (N)", "mean tool forces per layup (bars: 95 % of the mean)", p))
     p = out / "sweep_damage_depth.png"
     fig, ax = _pyplot().subplots(figsize=(1.6 * len(names) + 3, 4))
     ax.bar(at - 0.19, val("damage_depth_mm"), 0.36, label="damage depth")
     ax.bar(at + 0.19, val("delamination_depth_mm"), 0.36, label="delamination depth")
+    pics.append(_finish_bars(fig, ax, at, names, "depth below the machined surface (mm)", "sub-surface damage and delamination per layup", p))
+    return pics
+
+
+def _finish_bars(fig, ax, at, names, ylabel, title, path):
+    """Labels, grid and legend of a grouped bar chart, saved to ``path`` (returned)."""
     ax.set_xticks(at, names)
-    ax.set_ylabel("depth below the machined surface (mm)")
-    ax.set_title("sub-surface damage and delamination per layup")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.grid(alpha=0.3, axis="y")
     ax.legend()
-    _save(fig, p)
-    pics.append(p)
-    return pics
+    _save(fig, path)
+    return path
