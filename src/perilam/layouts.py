@@ -31,13 +31,14 @@ fastest that applies).  A new backend (a GPU one, say) is one new class and a li
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from .failure import FAIL_NEVER, FailureLaw, all_blocks, apply_damage, apply_damage_blocks, damage_kernel
 from .laminate import BondSystem, bond_stretch_kernel, dilatation_kernel, force_kernel
 from .pairs import pair_dilatation_kernel, pair_force_kernel, pair_layout
 from .stencil import (SELECT_SEGMENT, StencilLayout, active_blocks, failure_bounds, gather_force, scatter_displacement,
-                      stencil_dilatation_kernel, stencil_force_kernel, stencil_select_kernel)
+                      stencil_bond_force_kernel, stencil_select_kernel, sweep_blocks)
 
 
 class BondLayout:
@@ -320,6 +321,8 @@ class StencilBonds(_UndirectedBonds):
         self.bound_lo, self.bound_hi = failure_bounds(g, system.fail_class[g.up_idx], system.s_tension, system.s_compression)
         self.U0, self.U1, self.TH, self.F0, self.F1 = (np.zeros(g.n_slots) for _ in range(5))
         self.scratch = np.zeros((g.n_stripes, 2, g.nx))  # per-stripe row buffers of the kernels
+        self.done = np.zeros(g.n_stripes, np.uint8)  # stripes whose dilatation the sweep has summed
+        self._blocks = (0, None)  # (threads, sweep_blocks) of the last evaluation
         self._setup_law(FC, lambda: np.repeat(g.L0, g.n_slots), shape, lambda V: np.tile(_slot_values(g, V), g.n_offsets))
         if self.unfused:
             # the law sees only the blocks (offset, row, SELECT_SEGMENT slots) that left its
@@ -356,14 +359,13 @@ class StencilBonds(_UndirectedBonds):
         s, g = self.s, self.grid
         if not self.unfused:  # the unfused path scattered u for its stretch pass already
             scatter_displacement(u, g.slot, self.U0, self.U1)
-        stencil_dilatation_kernel(
+        n_threads = numba.get_num_threads()
+        if self._blocks[0] != n_threads:
+            self._blocks = (n_threads, sweep_blocks(g.n_stripes, n_threads))
+        stencil_bond_force_kernel(
             self.U0, self.U1, self.W, self.K, self.FC, self.I, g.shift, g.e0, g.e1, g.L0, s.s_tension, s.s_compression,
-            self.bound_lo, self.bound_hi, check, s.dd, g.ncol, g.nx, g.ny, g.reach, g.phase_ptr, g.phase_stripes, g.point,
-            self.n_broken, self.TH, self.scratch,
-        )
-        stencil_force_kernel(
-            self.U0, self.U1, self.W, self.K, self.TH, g.shift, g.e0, g.e1, g.L0, s.A, g.ncol, g.nx, g.ny, g.reach,
-            g.phase_ptr, g.phase_stripes, self.F0, self.F1, self.scratch,
+            self.bound_lo, self.bound_hi, check, s.dd, s.A, g.ncol, g.nx, g.ny, g.reach, g.n_stripes, self._blocks[1], g.point,
+            self.n_broken, self.TH, self.F0, self.F1, self.scratch, self.done,
         )
         gather_force(self.F0, self.F1, g.slot, out)
 

@@ -15,7 +15,9 @@ bond is evaluated once and its contribution is added to k and to j (as the pair 
 ``laminate``).  Rows are grouped in stripes at least one bond reach tall; a row's bonds
 write to its own stripe and the next one, so stripes s = 0, 1, 2 (mod 3) run in three
 phases, each phase's stripes in parallel: race-free, and every slot receives its
-contributions in an order fixed by the layout, not by the thread count.
+contributions in an order fixed by the layout, not by the thread count.  The step's
+kernel, ``stencil_bond_force_kernel``, sweeps the stripes once for both passes, in an
+order that gives the phases' bits (below).
 
 The equations are those of ``laminate`` (docs/model.md "Dilatation and force density", "Force density",
 "Failure"); the directed kernels there are the reference these are tested against.
@@ -135,127 +137,257 @@ def gather_force(F0, F1, slot, force):
         force[i, 1] = F1[slot[i]]
 
 
-# The two kernels repeat their per-row, per-offset set-up (offset constants, the four
+# The stripe kernels repeat their per-row, per-offset set-up (offset constants, the four
 # displacement views) and the bond geometry on purpose, as the pair kernels of
 # ``laminate`` do: each loop body stays one flat block that LLVM vectorises, and the
-# geometry helper tried there was slower (docs/performance.md, "Kernel variants").
+# geometry helper tried there was slower (docs/performance.md, "Kernel variants").  The
+# dilatation loop keeps its ``near`` count even where no bond may break: it decides how
+# LLVM vectorises the loop, and so the bits of theta.
+#
+# Two drivers run the same stripe kernels.  ``stencil_dilatation_kernel`` and
+# ``stencil_force_kernel`` are two passes over all stripes in the three phases (the
+# reference).  ``stencil_bond_force_kernel`` runs both passes in one sweep (a wavefront:
+# a stripe's force follows its dilatation by two stripes, while its bond planes are still
+# in cache) and gives the same bits: every slot receives the contributions of its own
+# stripe and of the stripe below it, and the sweep keeps their order (docs/performance.md,
+# "One sweep").
 
 
-@njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-def stencil_dilatation_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure, dd,
-                              ncol, nx, ny, reach, phase_ptr, phase_stripes, point, n_broken, TH, scratch):
-    """theta_k = d delta sum_j G^d s_kj Lambda_kj w_kj (docs/model.md "Dilatation and force density"), with
+@njit(fastmath=True, error_model="numpy", cache=True)
+def _dilatation_stripe(st, U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure,
+                       ncol, nx, ny, reach, point, n_broken, TH, tmp):
+    """The unscaled dilatation sums sum_j G^d s_kj Lambda_kj w_kj (docs/model.md "Dilatation and force density")
+    of the bonds owned by the rows of stripe ``st``, added to k and to j, with
     s = (|y| - |xi|)/|xi| and Lambda = (y . xi)/(|y| |xi|); every intact bond past its
     critical stretch (docs/model.md "Failure": s > s_t or s < -s_c of its class) is broken
     first (W = K = 0), as the directed reference kernel does.  No bond of offset o breaks
     inside (bound_lo[o], bound_hi[o]) (``failure_bounds``): one vectorised count per row
     and offset, and the per-class check only where it is not zero."""
-    TH[:] = 0.0
     tiny = 1e-300
-    n_off = len(shift)
+    for r in range(st * reach, min(st * reach + reach, ny)):
+        base = r * ncol + reach
+        for o in range(len(shift)):
+            sh = shift[o]
+            e0 = E0[o]
+            e1 = E1[o]
+            l0 = L0[o]
+            il0 = 1.0 / l0
+            s_lo = bound_lo[o]
+            s_hi = bound_hi[o]
+            near = 0  # bonds past the quick bound: a count vectorises, min/max do not
+            u0k = U0[base:base + nx]
+            u0j = U0[base + sh:base + sh + nx]
+            u1k = U1[base:base + nx]
+            u1j = U1[base + sh:base + sh + nx]
+            w = W[o, base:base + nx]
+            for c in range(nx):  # contiguous slots, no index array: SIMD
+                y0 = e0 + (u0j[c] - u0k[c])
+                y1 = e1 + (u1j[c] - u1k[c])
+                L = np.sqrt(y0 * y0 + y1 * y1) + tiny
+                s = (L - l0) * il0
+                near += (s > s_hi) | (s < s_lo)
+                tmp[c] = w[c] * s * (y0 * e0 + y1 * e1) * il0 / L
+            if check_failure and near > 0:
+                for c in range(nx):
+                    k = base + c
+                    if I[o, k] == 0:
+                        continue
+                    y0 = e0 + (U0[k + sh] - U0[k])
+                    y1 = e1 + (U1[k + sh] - U1[k])
+                    s = (np.sqrt(y0 * y0 + y1 * y1) + tiny - l0) * il0
+                    fc = FC[o, k]
+                    if s > s_t[fc] or s < -s_c[fc]:
+                        I[o, k] = 0
+                        W[o, k] = 0.0
+                        K[o, k] = 0.0
+                        tmp[c] = 0.0
+                        n_broken[point[k]] += 1
+                        n_broken[point[k + sh]] += 1
+            tk = TH[base:base + nx]
+            for c in range(nx):
+                tk[c] += tmp[c]
+            tj = TH[base + sh:base + sh + nx]
+            for c in range(nx):
+                tj[c] += tmp[c]
+
+
+@njit(fastmath=True, error_model="numpy", cache=True)
+def _force_stripe(st, U0, U1, W, K, TH, shift, E0, E1, L0, A, ncol, nx, ny, reach, F0, F1, g0, g1):
+    """Internal force density, N/mm^3 (docs/model.md "Dilatation and force density", "Equation of motion"),
+    of the bonds owned by the rows of stripe ``st``:
+    f_kj = [A G^d Lambda/|xi| (theta_k + theta_j) + 2 delta G^b (b_kj + b_jk) s] w y/|y|
+    with A = 2 delta a d; K holds the bond term times w.  Added to k, subtracted from j."""
+    tiny = 1e-300
+    for r in range(st * reach, min(st * reach + reach, ny)):
+        base = r * ncol + reach
+        for o in range(len(shift)):
+            sh = shift[o]
+            e0 = E0[o]
+            e1 = E1[o]
+            l0 = L0[o]
+            il0 = 1.0 / l0
+            a = A * il0 * il0
+            u0k = U0[base:base + nx]
+            u0j = U0[base + sh:base + sh + nx]
+            u1k = U1[base:base + nx]
+            u1j = U1[base + sh:base + sh + nx]
+            tk = TH[base:base + nx]
+            tj = TH[base + sh:base + sh + nx]
+            w = W[o, base:base + nx]
+            kb = K[o, base:base + nx]
+            for c in range(nx):  # contiguous slots, no index array: SIMD
+                y0 = e0 + (u0j[c] - u0k[c])
+                y1 = e1 + (u1j[c] - u1k[c])
+                L = np.sqrt(y0 * y0 + y1 * y1) + tiny
+                iL = 1.0 / L
+                s = (L - l0) * il0
+                t = (a * w[c] * (y0 * e0 + y1 * e1) * iL * (tk[c] + tj[c]) + kb[c] * s) * iL
+                g0[c] = t * y0
+                g1[c] = t * y1
+            f0k = F0[base:base + nx]
+            f1k = F1[base:base + nx]
+            for c in range(nx):
+                f0k[c] += g0[c]
+                f1k[c] += g1[c]
+            f0j = F0[base + sh:base + sh + nx]
+            f1j = F1[base + sh:base + sh + nx]
+            for c in range(nx):
+                f0j[c] -= g0[c]
+                f1j[c] -= g1[c]
+
+
+@njit(fastmath=True, cache=True)
+def _scale_stripe(st, TH, dd, reach, ncol, n_stripes):
+    """theta = d delta x (the stripe's sums), once they are complete; the last stripe takes
+    the dead rows above it too."""
+    stop = len(TH) if st == n_stripes - 1 else (st + 1) * reach * ncol
+    for i in range(st * reach * ncol, stop):
+        TH[i] *= dd
+
+
+@njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def stencil_dilatation_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure, dd,
+                              ncol, nx, ny, reach, phase_ptr, phase_stripes, point, n_broken, TH, scratch):
+    """theta_k = d delta sum_j G^d s_kj Lambda_kj w_kj (docs/model.md "Dilatation and force density") over all
+    stripes, in the three phases (``_dilatation_stripe``)."""
+    TH[:] = 0.0
     for p in range(3):
         for q in prange(phase_ptr[p + 1] - phase_ptr[p]):
             st = phase_stripes[phase_ptr[p] + q]
-            tmp = scratch[st, 0]  # one stripe, one thread at a time: no allocation, no race
-            for r in range(st * reach, min(st * reach + reach, ny)):
-                base = r * ncol + reach
-                for o in range(n_off):
-                    sh = shift[o]
-                    e0 = E0[o]
-                    e1 = E1[o]
-                    l0 = L0[o]
-                    il0 = 1.0 / l0
-                    s_lo = bound_lo[o]
-                    s_hi = bound_hi[o]
-                    near = 0  # bonds past the quick bound: a count vectorises, min/max do not
-                    u0k = U0[base:base + nx]
-                    u0j = U0[base + sh:base + sh + nx]
-                    u1k = U1[base:base + nx]
-                    u1j = U1[base + sh:base + sh + nx]
-                    w = W[o, base:base + nx]
-                    for c in range(nx):  # contiguous slots, no index array: SIMD
-                        y0 = e0 + (u0j[c] - u0k[c])
-                        y1 = e1 + (u1j[c] - u1k[c])
-                        L = np.sqrt(y0 * y0 + y1 * y1) + tiny
-                        s = (L - l0) * il0
-                        near += (s > s_hi) | (s < s_lo)
-                        tmp[c] = w[c] * s * (y0 * e0 + y1 * e1) * il0 / L
-                    if check_failure and near > 0:
-                        for c in range(nx):
-                            k = base + c
-                            if I[o, k] == 0:
-                                continue
-                            y0 = e0 + (U0[k + sh] - U0[k])
-                            y1 = e1 + (U1[k + sh] - U1[k])
-                            s = (np.sqrt(y0 * y0 + y1 * y1) + tiny - l0) * il0
-                            fc = FC[o, k]
-                            if s > s_t[fc] or s < -s_c[fc]:
-                                I[o, k] = 0
-                                W[o, k] = 0.0
-                                K[o, k] = 0.0
-                                tmp[c] = 0.0
-                                n_broken[point[k]] += 1
-                                n_broken[point[k + sh]] += 1
-                    tk = TH[base:base + nx]
-                    for c in range(nx):
-                        tk[c] += tmp[c]
-                    tj = TH[base + sh:base + sh + nx]
-                    for c in range(nx):
-                        tj[c] += tmp[c]
+            _dilatation_stripe(st, U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure,
+                               ncol, nx, ny, reach, point, n_broken, TH, scratch[st, 0])
     for i in prange(len(TH)):
         TH[i] *= dd
 
 
 @njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
 def stencil_force_kernel(U0, U1, W, K, TH, shift, E0, E1, L0, A, ncol, nx, ny, reach, phase_ptr, phase_stripes, F0, F1, scratch):
-    """Internal force density, N/mm^3 (docs/model.md "Dilatation and force density", "Equation of motion"):
-    f_kj = [A G^d Lambda/|xi| (theta_k + theta_j) + 2 delta G^b (b_kj + b_jk) s] w y/|y|
-    with A = 2 delta a d; K holds the bond term times w.  Added to k, subtracted from j."""
+    """Internal force density over all stripes, in the three phases (``_force_stripe``)."""
     F0[:] = 0.0
     F1[:] = 0.0
-    tiny = 1e-300
-    n_off = len(shift)
     for p in range(3):
         for q in prange(phase_ptr[p + 1] - phase_ptr[p]):
             st = phase_stripes[phase_ptr[p] + q]
-            g0 = scratch[st, 0]
-            g1 = scratch[st, 1]
-            for r in range(st * reach, min(st * reach + reach, ny)):
-                base = r * ncol + reach
-                for o in range(n_off):
-                    sh = shift[o]
-                    e0 = E0[o]
-                    e1 = E1[o]
-                    l0 = L0[o]
-                    il0 = 1.0 / l0
-                    a = A * il0 * il0
-                    u0k = U0[base:base + nx]
-                    u0j = U0[base + sh:base + sh + nx]
-                    u1k = U1[base:base + nx]
-                    u1j = U1[base + sh:base + sh + nx]
-                    tk = TH[base:base + nx]
-                    tj = TH[base + sh:base + sh + nx]
-                    w = W[o, base:base + nx]
-                    kb = K[o, base:base + nx]
-                    for c in range(nx):  # contiguous slots, no index array: SIMD
-                        y0 = e0 + (u0j[c] - u0k[c])
-                        y1 = e1 + (u1j[c] - u1k[c])
-                        L = np.sqrt(y0 * y0 + y1 * y1) + tiny
-                        iL = 1.0 / L
-                        s = (L - l0) * il0
-                        t = (a * w[c] * (y0 * e0 + y1 * e1) * iL * (tk[c] + tj[c]) + kb[c] * s) * iL
-                        g0[c] = t * y0
-                        g1[c] = t * y1
-                    f0k = F0[base:base + nx]
-                    f1k = F1[base:base + nx]
-                    for c in range(nx):
-                        f0k[c] += g0[c]
-                        f1k[c] += g1[c]
-                    f0j = F0[base + sh:base + sh + nx]
-                    f1j = F1[base + sh:base + sh + nx]
-                    for c in range(nx):
-                        f0j[c] -= g0[c]
-                        f1j[c] -= g1[c]
+            _force_stripe(st, U0, U1, W, K, TH, shift, E0, E1, L0, A, ncol, nx, ny, reach, F0, F1, scratch[st, 0], scratch[st, 1])
+
+
+#: fewest stripes in a block of ``stencil_bond_force_kernel`` (a seam's work spans stripes
+#: m - 1 .. m + 4, and two seams must not touch the same stripe)
+MIN_BLOCK_STRIPES = 9
+
+
+def sweep_blocks(n_stripes: int, n_threads: int) -> np.ndarray:
+    """First stripe of each block of ``stencil_bond_force_kernel``: up to one block per
+    thread, of about equal size and at least MIN_BLOCK_STRIPES, each block after the first
+    starting at a seam stripe m = 2 (mod 3).  Any choice gives the same bits."""
+    n_blocks = max(1, min(int(n_threads), n_stripes // MIN_BLOCK_STRIPES))
+    starts = [0]
+    for b in range(1, n_blocks):
+        m = (b * n_stripes) // n_blocks
+        m += (2 - m) % 3  # up to the next m = 2 (mod 3)
+        if m - starts[-1] >= MIN_BLOCK_STRIPES and n_stripes - m >= MIN_BLOCK_STRIPES:
+            starts.append(m)
+    return np.array(starts, dtype=np.int64)
+
+
+@njit(cache=True)
+def _sweep_order(i, n_stripes):
+    """The stripe at position i of the sweep: 0, 1, 3, 2, 4, 6, 5, 7, 9, 8, ...  A stripe
+    m = 0 (mod 3) goes before m - 1, any other after it, as in the three phases."""
+    if i % 3 == 2 and i + 1 < n_stripes:
+        return i + 1
+    if i % 3 == 0 and i >= 3:
+        return i - 1
+    return i
+
+
+@njit(fastmath=True, error_model="numpy", cache=True)
+def _sweep_block(lo, hi, n_stripes, U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure, dd, A,
+                 ncol, nx, ny, reach, point, n_broken, TH, F0, F1, scratch, done):
+    """Stripes lo .. hi - 1 in one sweep: the dilatation of a stripe, the scaling of every
+    theta its stripe and the one below complete, then every force whose theta (own stripe
+    and the one above) is scaled.  A block starting at a seam (lo > 0) leaves the seam's
+    dilatation and the forces of lo .. lo + 3 to ``_sweep_seam``; a block ending at one
+    leaves the force of hi - 1."""
+    seam_lo = lo > 0
+    d_from = lo + 1 if seam_lo else lo
+    f_from = lo + 4 if seam_lo else lo
+    f_to = hi - 1 if hi < n_stripes else hi
+    sc = lo + 2 if seam_lo else lo  # next stripe to scale
+    fp = lo  # next sweep position of a force
+    for i in range(lo, hi):
+        st = _sweep_order(i, n_stripes)
+        if st >= d_from:
+            _dilatation_stripe(st, U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure,
+                               ncol, nx, ny, reach, point, n_broken, TH, scratch[st, 0])
+            done[st] = 1
+        while sc < hi and done[sc] == 1 and (sc == 0 or done[sc - 1] == 1):
+            _scale_stripe(sc, TH, dd, reach, ncol, n_stripes)
+            sc += 1
+        while fp < hi:
+            sf = _sweep_order(fp, n_stripes)
+            if sf < f_from or sf >= f_to:
+                fp += 1
+                continue
+            if sf >= sc or (sf + 1 >= sc and sf + 1 < n_stripes):
+                break
+            _force_stripe(sf, U0, U1, W, K, TH, shift, E0, E1, L0, A, ncol, nx, ny, reach, F0, F1, scratch[sf, 0], scratch[sf, 1])
+            fp += 1
+
+
+@njit(fastmath=True, error_model="numpy", cache=True)
+def _sweep_seam(m, n_stripes, U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure, dd, A,
+                ncol, nx, ny, reach, point, n_broken, TH, F0, F1, scratch):
+    """What the blocks left at seam m = 2 (mod 3): its dilatation (after m - 1's and m + 1's,
+    as in the phases), the scaling of m and m + 1, and the forces of m - 1, m + 1, m, m + 2,
+    m + 3, in an order that keeps each slot's (m + 4 went before m + 3, m - 2 before m - 1)."""
+    _dilatation_stripe(m, U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure,
+                       ncol, nx, ny, reach, point, n_broken, TH, scratch[m, 0])
+    _scale_stripe(m, TH, dd, reach, ncol, n_stripes)
+    _scale_stripe(m + 1, TH, dd, reach, ncol, n_stripes)
+    for sf in (m - 1, m + 1, m, m + 2, m + 3):
+        _force_stripe(sf, U0, U1, W, K, TH, shift, E0, E1, L0, A, ncol, nx, ny, reach, F0, F1, scratch[sf, 0], scratch[sf, 1])
+
+
+@njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def stencil_bond_force_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure, dd, A,
+                              ncol, nx, ny, reach, n_stripes, blocks, point, n_broken, TH, F0, F1, scratch, done):
+    """Dilatation and internal force density (``_dilatation_stripe``, ``_force_stripe``) in one
+    sweep per block of stripes (``sweep_blocks``), the blocks in parallel, then their seams
+    in parallel: the bits of ``stencil_dilatation_kernel`` followed by
+    ``stencil_force_kernel``, for any blocks."""
+    TH[:] = 0.0
+    F0[:] = 0.0
+    F1[:] = 0.0
+    done[:] = 0
+    nb = len(blocks)
+    for b in prange(nb):
+        hi = blocks[b + 1] if b + 1 < nb else n_stripes
+        _sweep_block(blocks[b], hi, n_stripes, U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi,
+                     check_failure, dd, A, ncol, nx, ny, reach, point, n_broken, TH, F0, F1, scratch, done)
+    for b in prange(nb - 1):
+        _sweep_seam(blocks[b + 1], n_stripes, U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi,
+                    check_failure, dd, A, ncol, nx, ny, reach, point, n_broken, TH, F0, F1, scratch)
 
 
 #: slots per block of a row in ``stencil_select_kernel``: short enough that a crack's rows

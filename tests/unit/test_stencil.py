@@ -149,3 +149,52 @@ def test_stencil_refresh_rebuilds_the_planes_from_the_directed_flags():
     F_broken = force(InternalForce(s, failure=False))
     assert np.abs(F_broken - F_all).max() > 1e-3 * np.abs(F_all).max()
     np.testing.assert_array_equal(force(a), F_broken)
+
+
+@pytest.mark.parametrize("m", [3.0, 4.0])
+def test_one_sweep_gives_the_bits_of_the_two_phased_passes(m):
+    """stencil_bond_force_kernel (dilatation and force in one sweep per block of stripes,
+    the seams between blocks afterwards) against stencil_dilatation_kernel followed by
+    stencil_force_kernel: the same theta, force, broken bonds and planes, to the bit, for
+    one to five blocks, with bonds breaking in the dilatation pass.  Each slot sums the
+    bonds of its own stripe and of the stripe below it; a sweep that reordered the two
+    would differ in the last bits, which is what this test sees."""
+    from perilam.stencil import MIN_BLOCK_STRIPES, stencil_bond_force_kernel, stencil_dilatation_kernel, stencil_force_kernel, sweep_blocks
+
+    n = 40
+    body = rectangle(float(n), float(3 * n), n, 3 * n, 1.0, m, {"bottom": FIXED, "top": MOVING})
+    body = remove_disc(body, (0.5 * n, 1.5 * n), 0.25 * n)
+    fam = build_family(body.x, m, 1.0)
+    s = build_system(Lamina(), body, fam, np.radians(30.0), np.radians(5), horizon_factor=m)
+    it = InternalForce(s, failure=True)
+    assert it.layout_name == "stencil"
+    impl, g = it.impl, it.impl.grid
+    rng = np.random.default_rng(7)
+    U0, U1 = (rng.normal(scale=4e-3, size=g.n_slots) for _ in range(2))
+
+    def run(sweep, blocks=None):
+        W, K, I = impl.W.copy(), impl.K.copy(), impl.I.copy()
+        TH, F0, F1 = (np.full(g.n_slots, np.nan) for _ in range(3))
+        nb = np.zeros_like(impl.n_broken)
+        scratch = np.zeros_like(impl.scratch)
+        args = (U0, U1, W, K, impl.FC, I, g.shift, g.e0, g.e1, g.L0, s.s_tension, s.s_compression, impl.bound_lo, impl.bound_hi, True)
+        if sweep:
+            stencil_bond_force_kernel(*args, s.dd, s.A, g.ncol, g.nx, g.ny, g.reach, g.n_stripes, blocks, g.point, nb, TH, F0, F1,
+                                      scratch, np.zeros(g.n_stripes, np.uint8))
+        else:
+            stencil_dilatation_kernel(*args, s.dd, g.ncol, g.nx, g.ny, g.reach, g.phase_ptr, g.phase_stripes, g.point, nb, TH, scratch)
+            stencil_force_kernel(U0, U1, W, K, TH, g.shift, g.e0, g.e1, g.L0, s.A, g.ncol, g.nx, g.ny, g.reach, g.phase_ptr,
+                                 g.phase_stripes, F0, F1, scratch)
+        return TH, F0, F1, W, K, I, nb
+
+    ref = run(False)
+    assert ref[-1].sum() > 0  # bonds broke
+    seen = set()
+    for threads in range(1, 6):
+        blocks = sweep_blocks(g.n_stripes, threads)
+        assert blocks[0] == 0 and np.all(blocks[1:] % 3 == 2)
+        assert np.all(np.diff(np.append(blocks, g.n_stripes)) >= MIN_BLOCK_STRIPES)
+        seen.add(len(blocks))
+        for a, b in zip(run(True, blocks), ref):
+            np.testing.assert_array_equal(a, b)
+    assert {1, 2, 3} <= seen  # 40 (m = 3) or 30 (m = 4) stripes: three blocks of >= 9 and more
