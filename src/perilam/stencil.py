@@ -298,13 +298,24 @@ MIN_BLOCK_STRIPES = 9
 
 def sweep_blocks(n_stripes: int, n_threads: int) -> np.ndarray:
     """First stripe of each block of ``stencil_bond_force_kernel``: up to one block per
-    thread, of about equal size and at least MIN_BLOCK_STRIPES, each block after the first
-    starting at a seam stripe m = 2 (mod 3).  Any choice gives the same bits."""
-    n_blocks = max(1, min(int(n_threads), n_stripes // MIN_BLOCK_STRIPES))
+    thread, at least MIN_BLOCK_STRIPES each, each block after the first starting at a seam
+    stripe m = 2 (mod 3).  Any choice gives the same bits; this one gives the threads equal
+    work.  In stripe passes (one dilatation or one force of a stripe) the first block of
+    L stripes does 2 L - 1 (it leaves the force of its last stripe to the seam), a middle
+    one 2 L - 6 (the seam's dilatation and four forces, and its last force) and the last
+    one 2 L - 5: equal when the middle blocks are 2.5 stripes and the last 2 stripes
+    longer than the first."""
+    def first_length(k):
+        return (n_stripes - 2.0 - 2.5 * max(k - 2, 0)) / k
+
+    n_blocks = max(1, int(n_threads))
+    while n_blocks > 1 and first_length(n_blocks) < MIN_BLOCK_STRIPES + 1:  # a seam moves by up to a stripe
+        n_blocks -= 1
+    first = first_length(n_blocks)
     starts = [0]
     for b in range(1, n_blocks):
-        m = (b * n_stripes) // n_blocks
-        m += (2 - m) % 3  # up to the next m = 2 (mod 3)
+        t = int(round(first + (b - 1) * (first + 2.5)))
+        m = t - 1 + (2 - (t - 1)) % 3  # the seam stripe (= 2 mod 3) among t - 1, t, t + 1
         if m - starts[-1] >= MIN_BLOCK_STRIPES and n_stripes - m >= MIN_BLOCK_STRIPES:
             starts.append(m)
     return np.array(starts, dtype=np.int64)

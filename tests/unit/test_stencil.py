@@ -161,9 +161,9 @@ def test_one_sweep_gives_the_bits_of_the_two_phased_passes(m):
     would differ in the last bits, which is what this test sees."""
     from perilam.stencil import MIN_BLOCK_STRIPES, stencil_bond_force_kernel, stencil_dilatation_kernel, stencil_force_kernel, sweep_blocks
 
-    n = 40
-    body = rectangle(float(n), float(3 * n), n, 3 * n, 1.0, m, {"bottom": FIXED, "top": MOVING})
-    body = remove_disc(body, (0.5 * n, 1.5 * n), 0.25 * n)
+    n, ny = 40, 40 * (int(np.ceil(m + 0.5)) - 1)  # 40 stripes of one bond reach
+    body = rectangle(float(n), float(ny), n, ny, 1.0, m, {"bottom": FIXED, "top": MOVING})
+    body = remove_disc(body, (0.5 * n, 0.5 * ny), 0.25 * n)
     fam = build_family(body.x, m, 1.0)
     s = build_system(Lamina(), body, fam, np.radians(30.0), np.radians(5), horizon_factor=m)
     it = InternalForce(s, failure=True)
@@ -197,4 +197,27 @@ def test_one_sweep_gives_the_bits_of_the_two_phased_passes(m):
         seen.add(len(blocks))
         for a, b in zip(run(True, blocks), ref):
             np.testing.assert_array_equal(a, b)
-    assert {1, 2, 3} <= seen  # 40 (m = 3) or 30 (m = 4) stripes: three blocks of >= 9 and more
+    assert {1, 2, 3} <= seen  # 40 stripes: up to four blocks of >= 9
+
+
+@pytest.mark.parametrize("threads", [2, 3, 4, 8])
+def test_sweep_blocks_give_the_threads_equal_work(threads):
+    """In stripe passes (one dilatation or one force of one stripe) a sweep's first block of
+    L stripes does 2 L - 1, a middle one 2 L - 6, the last 2 L - 5 (the seams take the
+    rest).  A seam must sit at m = 2 (mod 3), so it can miss the point of equal work by up
+    to 1.5 stripes, 3 passes on each side: two blocks then differ by at most 6 passes
+    across one seam and a middle block by at most 12 from another.  Blocks split at equal
+    stripe counts instead differ by about 6 passes per block (105 against 93 at 102
+    stripes)."""
+    from perilam.stencil import MIN_BLOCK_STRIPES, sweep_blocks
+
+    for n in range(1, 1200):
+        blocks = sweep_blocks(n, threads)
+        lengths = np.diff(np.append(blocks, n))
+        assert blocks[0] == 0 and np.all(blocks[1:] % 3 == 2)
+        assert len(blocks) <= threads and (len(blocks) == 1 or lengths.min() >= MIN_BLOCK_STRIPES)
+        if len(blocks) == 1:
+            assert n < 2 * MIN_BLOCK_STRIPES + 4 or threads == 1
+            continue
+        loads = np.concatenate([[2 * lengths[0] - 1], 2 * lengths[1:-1] - 6, [2 * lengths[-1] - 5]])
+        assert loads.max() - loads.min() <= (6 if len(blocks) == 2 else 12), (n, blocks, loads)
