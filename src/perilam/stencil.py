@@ -147,7 +147,7 @@ def gather_force(F0, F1, slot, force):
 # Two drivers run the same stripe kernels.  ``stencil_dilatation_kernel`` and
 # ``stencil_force_kernel`` are two passes over all stripes in the three phases (the
 # reference).  ``stencil_bond_force_kernel`` runs both passes in one sweep (a wavefront:
-# a stripe's force follows its dilatation by two stripes, while its bond planes are still
+# a stripe's force follows its dilatation one or two stripes later, while its planes are still
 # in cache) and gives the same bits: every slot receives the contributions of its own
 # stripe and of the stripe below it, and the sweep keeps their order (docs/performance.md,
 # "One sweep").
