@@ -288,6 +288,15 @@ def _report(s: dict, out) -> None:
             print(f"  {k:24s} {v:.6g}" if isinstance(v, float) else f"  {k:24s} {v}")
     for p in s.get("pictures", []):
         print(f"  picture: {p}")
+    if s.get("equilibrium_met") is False:
+        from .scenarios.cutting import EQUILIBRIUM_IMBALANCE_MAX
+
+        # the forces are reported, but not as equilibrium forces: say so where it is read
+        print(f"perilam: warning: equilibrium_imbalance {s['equilibrium_imbalance']:.3g} is above {EQUILIBRIUM_IMBALANCE_MAX:g} "
+              f"({s.get('converged_increments')} of {s.get('tool_increments')} increments met the relaxation tests, "
+              "the rest hit --substeps): these are not equilibrium forces; give each increment more steps "
+              "(--substeps, --steps) or smaller increments (--increment-dx), docs/cutting.md \"Relaxed increments\"",
+              file=sys.stderr)
 
 
 def main(argv=None) -> int:

@@ -302,3 +302,19 @@ def test_layup_sweep_flags(tmp_path, monkeypatch):
         out = tmp_path / "bad"
         rc, err, _ = _main(["sweep", "cut", *argv, "--out", str(out)])
         _assert_clean_failure(rc, err, out)
+
+
+def test_a_cut_short_of_equilibrium_is_reported_with_a_warning(tmp_path):
+    """cli._report prints a warning on stderr exactly when summary.json says the forces are
+    not equilibrium forces (equilibrium_met false), naming the imbalance and the
+    increments that relaxed; a balanced run and the study's loading (None) print none."""
+    base = {"scenario": "cutting", "mean_cutting_force_N": 50.7, "equilibrium_imbalance": 0.867, "converged_increments": 3,
+            "tool_increments": 100}
+    for met, warned in ((False, True), (True, False), (None, False)):
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            cli._report({**base, "equilibrium_met": met}, tmp_path)
+        lines = [l for l in err.getvalue().splitlines() if l.startswith("perilam: warning: ")]
+        assert len(lines) == warned
+        if warned:
+            assert "equilibrium_imbalance 0.867 is above 0.05" in lines[0] and "3 of 100 increments" in lines[0]

@@ -53,6 +53,7 @@ def test_study_setting_is_not_quasi_static_and_the_summary_says_so():
     R = np.array([h["reaction_x_N"][win].mean(), h["reaction_y_N"][win].mean()])
     assert res.summary["equilibrium_imbalance"] == pytest.approx(np.linalg.norm(F - R) / np.linalg.norm(F), rel=1e-12)
     assert res.summary["equilibrium_imbalance"] > 0.2
+    assert res.summary["equilibrium_met"] is None  # the study's loading makes no equilibrium claim
 
 
 def test_the_predictive_default_relaxes_every_increment_to_a_balanced_load():
@@ -75,3 +76,19 @@ def test_the_predictive_default_relaxes_every_increment_to_a_balanced_load():
     loaded = np.linalg.norm(F, axis=1) > 0
     assert (np.linalg.norm(F - R, axis=1)[loaded] / np.linalg.norm(F, axis=1)[loaded] < 0.02).all()
     assert s["equilibrium_imbalance"] < 0.05
+    assert s["equilibrium_met"] is True
+
+
+def test_increments_cut_short_by_the_step_cap_are_not_called_equilibrium():
+    """The default's promise fails where the step cap stops every increment before it
+    relaxes (n = 300 at the default 3000 steps per increment: imbalance 0.87,
+    docs/cutting.md): summary.json must then say equilibrium_met = false, not pass the
+    forces off as equilibrium forces.  20 steps per increment on the small workpiece
+    above (which relaxes in a few hundred per increment) leave the fixture far behind."""
+    import perilam
+
+    cfg = perilam.CuttingConfig(width=0.8, height=0.8, n=24, depth=0.2, cut_length=0.08, steps=200, substeps=20, fiber_angle_deg=45.0,
+                                output={"progress": False, "vtu": False, "plots": False})
+    s = perilam.run(cfg).summary
+    assert s["converged_increments"] == 0
+    assert s["equilibrium_imbalance"] > 0.05 and s["equilibrium_met"] is False

@@ -37,6 +37,10 @@ from ..stats import window_stats
 from ..solvers import AdaptiveDynamicRelaxation, VelocityVerlet
 from .stacking import assemble_stack, laminate_summary
 
+#: the most |mean tool force - mean fixture reaction| / |mean tool force| of forces that
+#: count as equilibrium forces (issue 10's criterion for the predictive mode)
+EQUILIBRIUM_IMBALANCE_MAX = 0.05
+
 
 class CuttingLoading(Loading):
     """Fixed layers, the moving tool and the observables of a cutting run.  ``contact`` is
@@ -192,6 +196,15 @@ class CuttingLoading(Loading):
         within = (p[:, 0] >= lo[0]) & (p[:, 0] <= hi[0]) & (p[:, 1] >= lo[1]) & (p[:, 1] <= hi[1])
         return int(np.count_nonzero((d <= 0.0) & within))
 
+    def equilibrium_met(self, hist, win) -> bool | None:
+        """Relaxed increments: whether the steady window's imbalance is within
+        EQUILIBRIUM_IMBALANCE_MAX, the promise of the predictive mode (docs/cutting.md,
+        "Relaxed increments"); a run whose increments hit the step cap breaks it."""
+        if self.case.substeps <= 1:
+            return None
+        imb = self.imbalance(hist, win)
+        return imb is not None and bool(imb <= EQUILIBRIUM_IMBALANCE_MAX)
+
     def summary(self, sim, hist, fields) -> dict:
         win = self.steady_window(hist)
         travel = float(hist["tool_travel_mm"][-1]) if len(hist["tool_travel_mm"]) else 0.0
@@ -222,6 +235,9 @@ class CuttingLoading(Loading):
             # 0 in equilibrium; the study's substeps = 1 leaves part of the load to the ADR
             # pseudo-dynamics (docs/cutting.md)
             "equilibrium_imbalance": self.imbalance(hist, win),
+            # whether the forces are equilibrium forces (imbalance <= EQUILIBRIUM_IMBALANCE_MAX);
+            # None for the study's loading (substeps = 1), which is not meant to be
+            "equilibrium_met": self.equilibrium_met(hist, win),
             "steady_window_mm": [self.case.steady_from * self.case.cut_length, self.case.cut_length],
             "damage_depth_mm": self.damage_depth(fields, travel),
             "damage_threshold": self.case.damage_threshold,
