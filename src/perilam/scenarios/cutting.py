@@ -199,11 +199,12 @@ class CuttingLoading(Loading):
     def equilibrium_met(self, hist, win) -> bool | None:
         """Relaxed increments: whether the steady window's imbalance is within
         EQUILIBRIUM_IMBALANCE_MAX, the promise of the predictive mode (docs/cutting.md,
-        "Relaxed increments"); a run whose increments hit the step cap breaks it."""
-        if self.case.substeps <= 1:
-            return None
+        "Relaxed increments"); a run whose increments hit the step cap breaks it.  None
+        where there is no claim to test: the study's loading, or no steady window yet."""
         imb = self.imbalance(hist, win)
-        return imb is not None and bool(imb <= EQUILIBRIUM_IMBALANCE_MAX)
+        if self.case.substeps <= 1 or imb is None:
+            return None
+        return bool(imb <= EQUILIBRIUM_IMBALANCE_MAX)
 
     def summary(self, sim, hist, fields) -> dict:
         win = self.steady_window(hist)
