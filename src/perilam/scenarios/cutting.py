@@ -196,15 +196,14 @@ class CuttingLoading(Loading):
         within = (p[:, 0] >= lo[0]) & (p[:, 0] <= hi[0]) & (p[:, 1] >= lo[1]) & (p[:, 1] <= hi[1])
         return int(np.count_nonzero((d <= 0.0) & within))
 
-    def equilibrium_met(self, hist, win) -> bool | None:
-        """Relaxed increments: whether the steady window's imbalance is within
+    def equilibrium_met(self, imbalance: float | None) -> bool | None:
+        """Relaxed increments: whether the steady window's ``imbalance`` is within
         EQUILIBRIUM_IMBALANCE_MAX, the promise of the predictive mode (docs/cutting.md,
         "Relaxed increments"); a run whose increments hit the step cap breaks it.  None
         where there is no claim to test: the study's loading, or no steady window yet."""
-        imb = self.imbalance(hist, win)
-        if self.case.substeps <= 1 or imb is None:
+        if self.case.substeps <= 1 or imbalance is None:
             return None
-        return bool(imb <= EQUILIBRIUM_IMBALANCE_MAX)
+        return bool(imbalance <= EQUILIBRIUM_IMBALANCE_MAX)
 
     def summary(self, sim, hist, fields) -> dict:
         win = self.steady_window(hist)
@@ -213,6 +212,7 @@ class CuttingLoading(Loading):
         fc, ft = window_stats(hist["cutting_force_N"][win]), window_stats(hist["thrust_force_N"][win])
         chip = (fields["y"] > self.case.cut_line) & (fields["x"] >= self.case.width - travel)
         dmg = fields["damage"] if np.ndim(fields["damage"]) == 1 else fields["damage"].max(axis=0)
+        imbalance = self.imbalance(hist, win)
         return {
             "tool_travel_mm": travel,
             "mean_cutting_force_N": mean("cutting_force_N"),
@@ -235,10 +235,10 @@ class CuttingLoading(Loading):
             # |mean tool force - mean fixture reaction| / |mean tool force| over the window:
             # 0 in equilibrium; the study's substeps = 1 leaves part of the load to the ADR
             # pseudo-dynamics (docs/cutting.md)
-            "equilibrium_imbalance": self.imbalance(hist, win),
+            "equilibrium_imbalance": imbalance,
             # whether the forces are equilibrium forces (imbalance <= EQUILIBRIUM_IMBALANCE_MAX);
             # None for the study's loading (substeps = 1), which is not meant to be
-            "equilibrium_met": self.equilibrium_met(hist, win),
+            "equilibrium_met": self.equilibrium_met(imbalance),
             "steady_window_mm": [self.case.steady_from * self.case.cut_length, self.case.cut_length],
             "damage_depth_mm": self.damage_depth(fields, travel),
             "damage_threshold": self.case.damage_threshold,
