@@ -73,7 +73,7 @@ def main(argv=None) -> dict:
     from perilam.scenarios.cutting import build_cutting
 
     with Timer() as tw:  # JIT warm-up on the same code path
-        w = build_cutting(CuttingConfig(fiber_angle_deg=args.angle, n=40, horizon_factor=args.horizon_factor, steps=5, failure_law="study", substeps=1, relax_tolerance=0.0,  bond_constants=args.bond_constants, kernel_layout=args.layout))
+        w = build_cutting(CuttingConfig(fiber_angle_deg=args.angle, n=40, horizon_factor=args.horizon_factor, steps=5, cut_length=0.2, failure_law="study", substeps=1, relax_tolerance=0.0,  bond_constants=args.bond_constants, kernel_layout=args.layout))
         w.run(progress=False)
         del w
     log(f"warm-up (JIT / cache load): {tw.s:.2f} s")

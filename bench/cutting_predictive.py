@@ -48,8 +48,8 @@ def main(argv=None) -> dict:
 
     off = {"output": {"progress": False, "vtu": False, "plots": False}}
     with Timer() as tw:
-        _run(CuttingConfig(n=40, steps=20, substeps=2, **off))
-        _run(CuttingConfig(n=40, steps=5, preset="study", **off))
+        _run(CuttingConfig(n=40, steps=20, substeps=2, cut_length=0.2, **off))
+        _run(CuttingConfig(n=40, steps=5, preset="study", cut_length=0.2, **off))
     log(f"warm-up (JIT / cache load): {tw.s:.2f} s")
     study = lambda: _run(CuttingConfig(n=args.n, fiber_angle_deg=args.preset_angle, horizon_factor=args.horizon_factor,  # noqa: E731
                                        preset="study", **off))

@@ -47,7 +47,8 @@ def main() -> None:
 
     cuts = [100, 200, 300] if a.cut is None and a.tension is None else (a.cut or [])
     tens = [50, 100, 150] if a.cut is None and a.tension is None else (a.tension or [])
-    jobs = [["cut", "--n", str(n), "--steps", str(a.steps)] for n in cuts]
+    # a short travel: the steps' one increment may move the tool by at most the contact radius
+    jobs = [["cut", "--n", str(n), "--steps", str(a.steps), "--cut-length", "0.02"] for n in cuts]
     jobs += [["tension", "--nx", str(n), "--ny", str(2 * n), "--steps", str(a.steps)] for n in tens]
     for argv in jobs:
         peak, s = measure(argv)

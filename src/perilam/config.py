@@ -278,8 +278,42 @@ class TensionConfig(_Common):
         return self
 
 
-#: most solver steps per relaxed tool increment unless ``substeps`` is given
+#: most solver steps per relaxed tool increment unless ``substeps`` is given, on grids of
+#: up to SUBSTEPS_GRID points across the workpiece
 SUBSTEPS_DEFAULT = 3000
+#: points across the workpiece up to which SUBSTEPS_DEFAULT holds; on finer grids the cap
+#: grows in proportion to the points across (docs/cutting.md, "Step cap and increment on
+#: fine grids"): ADR's steps to relax scale with the slowest mode's period, ~ points across
+SUBSTEPS_GRID = 200
+#: tool increments of the default schedule, unless an increment would exceed one dx
+INCREMENTS_DEFAULT = 100
+
+
+def default_schedule(width, height, n, cut_length, contact_radius_factor=1.0) -> tuple[int, int]:
+    """(increments, substeps) of the predictive default for a workpiece of ``width`` x
+    ``height`` mm with ``n`` points along x, a tool travel ``cut_length`` mm and the
+    contact radius r_sh = ``contact_radius_factor`` dx.
+
+    - substeps: SUBSTEPS_DEFAULT, scaled by m / SUBSTEPS_GRID where the workpiece is
+      m > SUBSTEPS_GRID points across (m = max(n, height / dx)): the pseudo-time an
+      increment takes to relax is the slowest mode's period, which grows linearly with
+      the points across (ADR's iteration count ~ sqrt of the stiffness' condition
+      number ~ m);
+    - increments: INCREMENTS_DEFAULT, or more where that would move the tool by more
+      than the contact radius per increment: ceil(cut_length / r_sh) (a larger advance
+      carries the tool past the points at its faces; ``CuttingConfig`` refuses it).
+
+    Both are the values measured with (100 and 3000) wherever n <= 200 on the default
+    8 x 8 mm workpiece with its 3 mm travel."""
+    numbers = (width, height, n, cut_length, contact_radius_factor)
+    if any(isinstance(v, bool) or not isinstance(v, (int, float)) or v <= 0 for v in numbers):
+        return INCREMENTS_DEFAULT, SUBSTEPS_DEFAULT  # the fields' own validation names what is wrong
+    dx = width / n
+    across = max(float(n), height / dx)
+    substeps = max(SUBSTEPS_DEFAULT, math.ceil(SUBSTEPS_DEFAULT * across / SUBSTEPS_GRID - 1e-9))
+    # 1e-9: a travel that is a whole number of r_sh (in round-off) is not one increment more
+    increments = max(INCREMENTS_DEFAULT, math.ceil(cut_length / (contact_radius_factor * dx) - 1e-9))
+    return increments, substeps
 
 
 class CuttingConfig(_Common):
@@ -301,10 +335,12 @@ class CuttingConfig(_Common):
     steady_from: float = Field(0.5, ge=0, lt=1, description="steady window: fraction of travel after which means are taken")
     damage_threshold: float = Field(0.3, gt=0, lt=1, description="damage index above which a point counts as damaged")
     steps: int | None = Field(
-        None, ge=1, le=10_000_000, description="solver steps, the budget (default 300 000; 60 000 with substeps = 1); "
+        None, ge=1, le=1_000_000_000, description="solver steps, the budget (default increments x substeps of the default schedule: "
+        "300 000 up to 200 points across, docs/cutting.md; 60 000 with substeps = 1); "
         "a relaxed run ends when its last tool increment has relaxed")
     substeps: int | None = Field(
-        None, ge=1, le=100_000, description="most solver steps per tool increment (default min(3000, steps): 100 increments; "
+        None, ge=1, le=100_000, description="most solver steps per tool increment (default min(3000, steps), x points across / 200 on "
+        "finer grids; given alone, the default's increments keep: steps = increments x substeps; "
         "1 = the study: the tool moves every step)")
     relax_tolerance: float | None = Field(
         None, ge=0, lt=1, description="residual below which a tool increment is relaxed and the tool moves on "
@@ -319,24 +355,36 @@ class CuttingConfig(_Common):
     @model_validator(mode="before")
     @classmethod
     def _schedule(cls, data):
-        """The predictive schedule unless given: 100 tool increments of at most 3000 steps,
-        each relaxed to a residual of 1e-2 with the tool force balanced by the fixture to
+        """The predictive schedule unless given: 100 tool increments of at most 3000 steps
+        (more of both on grids finer than 200 points across, ``default_schedule``), each relaxed to a residual of 1e-2 with the tool force balanced by the fixture to
         relax_balance (docs/cutting.md, "Relaxed increments"); a budget of 60 000 steps
         where the tool moves every step (substeps = 1, as before the relaxed default)."""
         if isinstance(data, dict) and data.get("increment_dx") is not None:
             data = cls._increments_per_dx(data)  # before the preset: an explicit setting wins over it
         data = cls._preset(data)
         if isinstance(data, dict):
+            increments, substeps = cls._grid_schedule(data)
             if data.get("steps") is None:
-                data = {**data, "steps": 60_000 if data.get("substeps") == 1 else 300_000}
+                # a given substeps keeps the default's increments: --substeps K is "each
+                # increment at most K steps", not a change of the increment
+                sub = data.get("substeps")
+                per = sub if isinstance(sub, int) and not isinstance(sub, bool) and sub >= 2 else substeps
+                data = {**data, "steps": 60_000 if sub == 1 else increments * per}
             steps = data["steps"]
             steps = steps if isinstance(steps, int) and steps > 0 else 1
             if data.get("substeps") is None:
-                data = {**data, "substeps": min(SUBSTEPS_DEFAULT, steps)}
+                data = {**data, "substeps": min(substeps, steps)}
             if data.get("relax_tolerance") is None:
                 sub = data["substeps"]
                 data = {**data, "relax_tolerance": 1e-2 if not isinstance(sub, int) or sub >= 2 else 0.0}
         return data
+
+    @classmethod
+    def _grid_schedule(cls, data: dict) -> tuple[int, int]:
+        """``default_schedule`` of the workpiece ``data`` gives (its fields' defaults where
+        it gives none)."""
+        keys = ("width", "height", "n", "cut_length", "contact_radius_factor")
+        return default_schedule(*(data.get(k, cls.model_fields[k].default) for k in keys))
 
     @classmethod
     def _increments_per_dx(cls, data: dict) -> dict:
@@ -347,7 +395,7 @@ class CuttingConfig(_Common):
         the grid; a fraction of dx samples it alike at every grid."""
         f = data["increment_dx"]
         width, n, travel = (data.get(k, cls.model_fields[k].default) for k in ("width", "n", "cut_length"))
-        sub = SUBSTEPS_DEFAULT if data.get("substeps") is None else data["substeps"]
+        sub = cls._grid_schedule(data)[1] if data.get("substeps") is None else data["substeps"]
         numbers = (f, width, n, travel, sub)
         if any(isinstance(v, bool) or not isinstance(v, (int, float)) or v <= 0 for v in numbers) or not isinstance(sub, int):
             return data  # the fields' own validation names what is wrong
@@ -373,6 +421,20 @@ class CuttingConfig(_Common):
         dx = self.width / self.n
         if self.substeps > self.steps:
             raise ValueError(f"substeps: must be <= steps ({self.steps}), got {self.substeps}")
+        # the tool may advance by at most the contact radius r_sh per increment: a workpiece
+        # point farther than r_sh from every tool point feels no contact, so a larger
+        # advance carries the tool's first layer of points past the points at its faces
+        # (measured: docs/cutting.md "Step cap and increment on fine grids")
+        count = max(self.steps // self.substeps, 1)
+        r_sh = self.contact_radius_factor * dx
+        if self.cut_length / count > r_sh * (1 + 1e-9):
+            need = math.ceil(self.cut_length / r_sh - 1e-9)
+            raise ValueError(
+                f"steps: the tool increment cut_length / (steps // substeps) = {self.cut_length:g} / {count} = "
+                f"{self.cut_length / count:.4g} mm must be <= the contact radius r_sh = {r_sh:.4g} mm "
+                f"(contact_radius_factor x dx): give steps >= {need} x substeps ({need * self.substeps}), "
+                f"increment_dx <= {self.contact_radius_factor:g}, or cut_length <= {count * r_sh:.4g} mm"
+            )
         if self.relax_tolerance > 0 and self.substeps < 2:
             raise ValueError(
                 f"relax_tolerance: relaxing a tool increment needs substeps >= 2, got substeps = {self.substeps} "

@@ -5,7 +5,8 @@ directed bonds exactly for a rectangle of points from the lattice family of the 
 factor (``family``'s own rule: offsets with |v| < m + 1/2 and a partial volume > 0):
 an offset (i, j) joins (a - |i|)(b - |j|) ordered pairs of an a x b block of points.
 
-Peak memory (max RSS) = P(m) + C_BOND * bonds + C_POINT * points, where
+Peak memory (max RSS) = P(m) + C_BOND * bonds + C_POINT * points + the history (8 bytes
+per step and column of the step budget, ``history_bytes``), where
 
 * P(m) is the peak of the process before the body is built: Python, numpy, scipy and the
   compiled kernels (128 MB), or, with the calibrated bond constants, the stability probe
@@ -149,10 +150,23 @@ def threads() -> int:
         return int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1))
 
 
+def history_bytes(cfg) -> float:
+    """The run's history: one float64 per step and column, allocated for the whole step
+    budget (``observers.History``); 9 columns for a cut (2 more per ply of a laminate), 6
+    for tension.  Negligible at the 20 steps of the fit, 37 MB for the default cut at
+    n = 300 (508 500 steps)."""
+    if cfg.scenario == "cutting":
+        plies = len(cfg.plies_deg)
+        columns = 9 + (2 * plies if plies > 1 else 0)
+    else:
+        columns = 6
+    return 8.0 * columns * cfg.steps
+
+
 def estimate(cfg, n_threads: int | None = None) -> Estimate:
     points, bonds = count(cfg)
     base = base_bytes(cfg)
-    peak = base + C_BOND * bonds + C_POINT * points
+    peak = base + C_BOND * bonds + C_POINT * points + history_bytes(cfg)
     t = n_threads or threads()
     return Estimate(points, bonds, LAYOUT, peak, STEP_S + NS_PER_BOND * 1e-9 * bonds / max(t, 1), t, base)
 

@@ -80,7 +80,7 @@ def test_laminate_cut_writes_per_ply_results_and_resumes_from_its_config(tmp_pat
     ply and delamination panels, a VTU series whose frames carry every ply; config.json
     reads back as the same config (what resume and sweep tasks rely on)."""
     out = tmp_path / "lam"
-    r = run(["cut", "--layup", "0/90", "--n", 40, "--depth", 0.6, "--cut-length", 1.0, "--steps", 240, "--vtu-frames", 2,
+    r = run(["cut", "--layup", "0/90", "--n", 40, "--depth", 0.6, "--cut-length", 1.0, "--steps", 240, "--substeps", 24, "--vtu-frames", 2,
              "--no-progress", "--out", out])
     assert r.returncode == 0, r.stderr
     s = summary(out)

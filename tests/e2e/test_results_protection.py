@@ -140,7 +140,9 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-SWEEP = ["--n", 40, "--depth", 0.6, "--cut-length", 0.5, "--no-plots", "--no-vtu"]
+# the tool moved at every step: each run takes all its steps (a relaxed single increment of
+# 0.5 mm would be refused: it exceeds the contact radius, config.CuttingConfig)
+SWEEP = ["--n", 40, "--depth", 0.6, "--cut-length", 0.5, "--substeps", 1, "--relax-tolerance", 0, "--no-plots", "--no-vtu"]
 
 
 def test_unreachable_scheduler_is_one_line_within_the_timeout(tmp_path):

@@ -21,8 +21,8 @@ pytestmark = pytest.mark.slow
 
 DASK = str(Path(sys.executable).parent / "dask")
 ANGLES = (0, 90)
-CUT = ["--n", 40, "--depth", 0.6, "--cut-length", 1.0, "--steps", 1200, "--checkpoint-every", 100,
-       "--no-vtu", "--no-plots"]
+CUT = ["--n", 40, "--depth", 0.6, "--cut-length", 1.0, "--steps", 1200, "--substeps", 1, "--relax-tolerance", 0,
+       "--checkpoint-every", 100, "--no-vtu", "--no-plots"]
 
 
 def _free_port() -> int:

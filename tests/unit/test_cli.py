@@ -171,6 +171,9 @@ CASES = [
     (["tension", "--notch-length", "49.5", "--nx", "50", "--ny", "100"], "notch_length", "shorter than the width"),
     (["cut", "--preset", "study", "--relax-tolerance", "1e-3"], "relax_tolerance", "substeps >= 2"),
     (["cut", "--preset", "study", "--substeps", "5000"], "substeps", "<= steps (4000)"),
+    # a tool increment beyond the contact radius (docs/cutting.md "Step cap and increment on fine grids")
+    (["cut", "--n", "300", "--steps", "300000", "--substeps", "3000"], "steps", "must be <= the contact radius"),
+    (["cut", "--increment-dx", "1.5"], "steps", "increment_dx <= 1, or cut_length <="),
 ]
 
 

@@ -103,14 +103,40 @@ def test_cutting_schedule_defaults_predictive_study_and_every_step():
     """The predictive default: 100 relaxed increments of at most 3000 steps (residual 1e-2
     and the balance test, docs/model.md decision 10); the tool moved every step keeps its
     old budget of 60 000 steps; the study preset its 4000."""
-    c = config.CuttingConfig()
+    c = config.CuttingConfig(n=200)
     assert (c.steps, c.substeps, c.relax_tolerance, c.relax_balance) == (300_000, 3000, 1e-2, 0.02)
     assert c.steps // c.substeps == 100
     c = config.CuttingConfig(substeps=1)
     assert (c.steps, c.relax_tolerance) == (60_000, 0.0)
     c = config.CuttingConfig(preset="study")
     assert (c.steps, c.substeps, c.relax_tolerance) == (4000, 1, 0.0)
-    assert config.CuttingConfig(steps=500).substeps == 500
+    assert config.CuttingConfig(steps=500, cut_length=0.02).substeps == 500
+
+
+def test_the_default_schedule_grows_with_the_grid_beyond_200_points_across():
+    """Finer than 200 points across, the step cap grows with the points across (ADR's
+    relaxation time, docs/cutting.md "Step cap and increment on fine grids") and the tool
+    moves by at most one dx per increment; up to 200 points across (every table of
+    docs/cutting.md) the schedule is the measured 100 x 3000."""
+    for n in (60, 100, 150, 200):
+        c = config.CuttingConfig(n=n)
+        assert (c.steps, c.substeps) == (300_000, 3000)
+    c = config.CuttingConfig()  # n = 300: dx = 8/300 mm, 3 mm of travel
+    assert (c.steps // c.substeps, c.substeps) == (113, 4500)
+    assert c.cut_length / (c.steps // c.substeps) <= c.dx
+    # the same run as the spelled-out settings of docs/cutting.md's n = 300 runs
+    d = config.CuttingConfig(increment_dx=1.0, substeps=4500)
+    assert (d.steps, d.substeps) == (c.steps, c.substeps)
+    # a tall workpiece is more points across than n: its height sets the cap
+    tall = config.CuttingConfig(n=100, height=24.0)
+    assert tall.substeps == 4500 and tall.steps // tall.substeps == 100
+    # a long travel at a coarse grid: more increments, never more than dx each
+    long = config.CuttingConfig(n=200, cut_length=6.0)
+    assert (long.steps // long.substeps, long.substeps) == (150, 3000)
+    # given settings win: substeps alone keeps the default's increments, the preset its own budget
+    assert config.CuttingConfig(substeps=9000).steps == 113 * 9000
+    assert config.CuttingConfig(n=100, substeps=2000).steps == 100 * 2000
+    assert config.CuttingConfig(preset="study").steps == 4000
 
 
 def test_an_increment_per_dx_sets_the_increments_and_reads_back():
@@ -138,3 +164,22 @@ def test_an_increment_per_dx_leaves_a_bad_substeps_to_its_own_error():
     with pytest.raises(ValidationError) as e:
         config.parse({"scenario": "cutting", "increment_dx": 0.25, "substeps": 0})
     assert any(line.startswith("substeps: ") for line in config.format_errors(e.value))
+
+
+@pytest.mark.parametrize("kw, need", [(dict(n=300, steps=300_000, substeps=3000), 113),  # the old n = 300 default: 1.125 dx
+                                      (dict(n=100, increment_dx=1.5), 38),
+                                      (dict(n=200, contact_radius_factor=0.5, steps=300_000, substeps=3000), 150),
+                                      (dict(n=300, steps=100, substeps=1), 113)])
+def test_a_tool_increment_beyond_the_contact_radius_is_refused(kw, need):
+    """An increment larger than r_sh = contact_radius_factor dx carries the tool past the
+    points at its faces (docs/cutting.md "Step cap and increment on fine grids"): refused
+    before any work, naming steps, the increment, r_sh and the increments needed."""
+    with pytest.raises(ValueError) as e:
+        config.CuttingConfig(**kw)
+    msg = str(e.value)
+    assert "steps: the tool increment" in msg and "contact radius" in msg and f"steps >= {need} x substeps" in msg
+    # the increment of exactly r_sh is allowed, and a default schedule never exceeds it
+    config.CuttingConfig(n=100, increment_dx=1.0)
+    for n in (40, 150, 300, 600):
+        c = config.CuttingConfig(n=n, contact_radius_factor=0.5)
+        assert c.cut_length / (c.steps // c.substeps) <= 0.5 * c.dx * (1 + 1e-9)

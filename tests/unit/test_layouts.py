@@ -32,7 +32,7 @@ def _cutting_system():
     from perilam.config import CuttingConfig
     from perilam.scenarios.cutting import build_cutting
 
-    sim = build_cutting(CuttingConfig(fiber_angle_deg=120, n=36, depth=0.25, horizon_factor=4.0, steps=4, bond_constants="study"))
+    sim = build_cutting(CuttingConfig(fiber_angle_deg=120, n=36, depth=0.25, cut_length=0.2, horizon_factor=4.0, steps=4, bond_constants="study"))
     return sim.body, sim.family, sim.system
 
 

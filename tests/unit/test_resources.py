@@ -21,8 +21,8 @@ TOL = 0.25  # the issue's bound; the fit itself is within 3 % on this machine (d
     dict(scenario="tension", nx=20, ny=40),
     dict(scenario="tension", nx=24, ny=48, hole_diameter=0.0, horizon_factor=4.0),
     dict(scenario="tension", nx=30, ny=60, hole_diameter=20.0, horizon_factor=2.5),
-    dict(scenario="cutting", n=40, depth=0.6, cut_length=1.0),
-    dict(scenario="cutting", n=50, depth=0.6, cut_length=1.0, horizon_factor=4.0),
+    dict(scenario="cutting", n=40, depth=0.6, cut_length=0.1),  # built with 10 steps: one increment within r_sh
+    dict(scenario="cutting", n=50, depth=0.6, cut_length=0.1, horizon_factor=4.0),
 ])
 def test_counts_match_the_built_model(data):
     cfg = config.parse(dict(data, steps=10))
@@ -58,7 +58,8 @@ GRIDS = [("cut", "--n", 100), ("cut", "--n", 200), ("cut", "--n", 300),
 
 @pytest.mark.parametrize("cmd, flag, n", GRIDS, ids=[f"{c}-{n}" for c, _, n in GRIDS])
 def test_estimate_within_25_percent_of_measured_peak(cmd, flag, n):
-    argv = [cmd, flag, n] + (["--ny", 2 * n] if cmd == "tension" else [])
+    # a cut's 5 steps are one increment: a short travel keeps it within the contact radius
+    argv = [cmd, flag, n] + (["--ny", 2 * n] if cmd == "tension" else ["--cut-length", 0.02])
     peak, s = _peak_mb(argv)
     est = resources.estimate(config.parse(s["inputs"]), n_threads=1)
     assert est.points == pytest.approx(s["n_points_total"], rel=0.01)
