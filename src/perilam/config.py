@@ -340,7 +340,7 @@ class CuttingConfig(_Common):
         "a relaxed run ends when its last tool increment has relaxed")
     substeps: int | None = Field(
         None, ge=1, le=100_000, description="most solver steps per tool increment (default min(3000, steps), x points across / 200 on "
-        "finer grids; given alone, the default's increments keep: steps = increments x substeps; "
+        "finer grids; given without steps, the default's number of increments stays: steps = increments x substeps; "
         "1 = the study: the tool moves every step)")
     relax_tolerance: float | None = Field(
         None, ge=0, lt=1, description="residual below which a tool increment is relaxed and the tool moves on "
@@ -350,7 +350,8 @@ class CuttingConfig(_Common):
         "|tool force - fixture reaction| / |tool force| is below this (0: the residual alone)")
     increment_dx: float | None = Field(
         None, gt=0, le=10, description="tool increment as a fraction of dx: ceil(cut_length / (increment_dx dx)) increments, "
-        "a budget of that many times substeps steps (not with steps; default: 100 increments, docs/cutting.md \"Tool increment\")")
+        "a budget of that many times substeps steps (not with steps; at most contact_radius_factor; default: 100 increments, "
+        "more beyond 200 points across, docs/cutting.md \"Tool increment\")")
 
     @model_validator(mode="before")
     @classmethod
