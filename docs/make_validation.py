@@ -11,6 +11,7 @@ Runs, in order (each script writes its own markdown page and pictures):
   docs/cutting_terms.py        what rake-face friction and the edge radius add to the force
   docs/workpiece_size.py       the cutting force in workpieces of 2, 4, 8 (16) mm height
   docs/tool_increment.py       how the tool increment samples the lattice-periodic cutting force
+  docs/increment_overrun.py    why a tool increment may not exceed the contact radius
   docs/validation_laminate.py  laminates against CLT and FEM, free edge, failure, cutting a laminate
 and docs/validation.md indexes them.  Pass --quick to smoke-test the
 scripts on small grids.
@@ -24,7 +25,7 @@ from pathlib import Path
 DOCS = Path(__file__).resolve().parent
 SCRIPTS = ["validation_tension.py", "anisotropy_table.py", "validation_cutting.py", "quasistatic_cutting.py", "roundoff_cutting.py",
            "validation_failure.py", "sensitivity_cutting.py", "cutting_terms.py", "workpiece_size.py", "tool_increment.py",
-           "validation_laminate.py"]
+           "increment_overrun.py", "validation_laminate.py"]
 
 
 def main() -> int:
