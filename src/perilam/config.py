@@ -357,7 +357,8 @@ class CuttingConfig(_Common):
     @classmethod
     def _schedule(cls, data):
         """The predictive schedule unless given: 100 tool increments of at most 3000 steps
-        (more of both on grids finer than 200 points across, ``default_schedule``), each relaxed to a residual of 1e-2 with the tool force balanced by the fixture to
+        (more of both on grids finer than 200 points across, ``default_schedule``), each
+        relaxed to a residual of 1e-2 with the tool force balanced by the fixture to
         relax_balance (docs/cutting.md, "Relaxed increments"); a budget of 60 000 steps
         where the tool moves every step (substeps = 1, as before the relaxed default)."""
         if isinstance(data, dict) and data.get("increment_dx") is not None:
