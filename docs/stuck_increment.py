@@ -6,9 +6,12 @@
 RUN_DIR is a relaxed cut stopped with a checkpoint (``perilam cut ... --checkpoint-every K``
 and Ctrl-C / SIGTERM, or a folder copied while it runs).  The script rebuilds that run,
 loads the checkpoint and keeps relaxing the current increment with the tool held where it
-is (the increment's step cap lifted) for ``--steps`` more ADR steps, then prints, per block
-of ``--every`` steps, the equilibrium residual (min / median / max), the tool force F_c
-and the fixture reaction R_x at the block's end, and the broken-bond count.
+is (the increment's step cap lifted) for ``--steps`` more ADR steps.  It prints first the
+run so far, from the checkpoint's history: its increments, how many ended before the step
+cap (relaxed) and in how many steps, the tool force and the equilibrium imbalance of the
+relaxed states, the capped states' residual; then, per block of ``--every`` held steps,
+the equilibrium residual (min / median / max), the tool force F_c and the fixture
+reaction R_x at the block's end, and the broken-bond count.
 
 ``--pin-damage D`` takes the points whose damage exceeds D out of the free set before
 it goes on (they stop moving): a diagnostic only, to show whether the rest of the body
@@ -54,6 +57,45 @@ def _largest_forces(sim, count: int = 10) -> list[dict]:
              "force": float(size[i])} for i in top]
 
 
+def increments_so_far(sim) -> dict:
+    """The finished increments of the checkpointed run: an increment's last step is its
+    relaxed (reported) state; it ended before the step cap when it met both relaxation
+    tests (increments.py).  Imbalance per state as the summary's (``Cutting.imbalance``
+    over a window of that one state)."""
+    n = sim.state.step
+    h = sim.history.upto(n)
+    cap = sim.loading.inc.substeps
+    ends = np.flatnonzero(h["relaxed"] > 0)
+    per = np.diff(np.concatenate([[-1], ends]))
+    early = per < cap
+    capped = ~early
+    first_capped = int(np.argmax(capped)) if capped.any() else len(ends)
+    one = np.zeros(n, dtype=bool)
+
+    def imbalance(i):
+        one[:] = False
+        one[i] = True
+        return sim.loading.imbalance(h, one)
+
+    imb = np.array([imbalance(i) for i in ends])
+    fc = h["cutting_force_N"][ends]
+    out = {"steps": n, "wall_s": round(float(sim.wall_time_s), 1), "ms_per_step": round(1e3 * sim.wall_time_s / max(n, 1), 1),
+           "step_cap": cap, "increments": len(ends), "ended_before_cap": int(early.sum()),
+           "before_first_capped": first_capped,
+           "travel_before_first_capped_mm": float(h["tool_travel_mm"][ends[first_capped - 1]]) if first_capped else 0.0}
+    if early.any():
+        out.update({"relaxed_steps_median": float(np.median(per[early])), "relaxed_steps_mean": float(per[early].mean()),
+                    "relaxed_steps_max": int(per[early].max()),
+                    "relaxed_above_default_cap": int((per[early] > config.SUBSTEPS_DEFAULT).sum()),
+                    "relaxed_cutting_force_mean_N": float(fc[early].mean()),
+                    "relaxed_imbalance_max": float(imb[early].max())})
+    if capped.any():
+        out.update({"capped_cutting_force_range_N": [float(fc[capped].min()), float(fc[capped].max())],
+                    "capped_residual_median": float(np.median(h["residual"][ends][capped])),
+                    "capped_imbalance_median": float(np.median(imb[capped]))})
+    return out
+
+
 def hold(out: Path, steps: int, pin_damage: float | None, every: int, fibre_brittle: str | None = None,
          kinetic: bool = False) -> dict:
     cfg = config.parse(json.loads((out / "config.json").read_text()))
@@ -61,6 +103,7 @@ def hold(out: Path, steps: int, pin_damage: float | None, every: int, fibre_brit
         raise SystemExit(f"{out}: not a relaxed cut (substeps > 1)")
     sim = job.build(cfg)
     checkpoint.load(sim, out / checkpoint.NAME, config_text=(out / "config.json").read_text())
+    so_far = increments_so_far(sim)
     sim.loading.inc.substeps = 2**62  # lift the step cap: the increment ends only by relaxing
     top_before = _largest_forces(sim)
     pinned = 0
@@ -102,7 +145,7 @@ def hold(out: Path, steps: int, pin_damage: float | None, every: int, fibre_brit
         rows.append({"from_step": a, "residual_min": float(np.nanmin(r)), "residual_median": float(np.nanmedian(r)),
                      "residual_max": float(np.nanmax(r)), "cutting_force_N": float(h["cutting_force_N"][b - 1]),
                      "reaction_x_N": float(h["reaction_x_N"][b - 1]), "broken_bonds": int(h["broken_bonds"][b - 1])})
-    return {"run": str(out), "from_step": n0, "steps": sim.state.step - n0, "pinned_points": pinned,
+    return {"run": str(out), "so_far": so_far, "from_step": n0, "steps": sim.state.step - n0, "pinned_points": pinned,
             "largest_forces_before": top_before, "largest_forces_after": _largest_forces(sim),
             "fibre_brittle": fibre_brittle, "kinetic_resets": resets[0] if kinetic else None,
             "wall_s": round(wall, 1), "blocks": rows}
@@ -124,15 +167,16 @@ def main(argv=None) -> int:
     if args.pin_damage is not None and not 0.0 <= args.pin_damage < 1.0:
         ap.error(f"--pin-damage must be in [0, 1), got {args.pin_damage}")
     res = hold(args.run_dir, args.steps, args.pin_damage, args.every, args.fibre_brittle, args.kinetic)
-    print(f"{res['run']}: {res['steps']} steps held from step {res['from_step']}, "
+    print(f"{res['run']}: the run so far: " + json.dumps(res["so_far"]))
+    print(f"{res['steps']} steps held from step {res['from_step']}, "
           f"{res['pinned_points']} points pinned, fibre brittle: {res['fibre_brittle']}, "
           f"kinetic resets: {res['kinetic_resets']}, {res['wall_s']} s")
-    print("| from step | residual min | median | max | F_c (N) | R_x (N) | broken bonds |")
-    print("|---|---|---|---|---|---|---|")
     for when in ("before", "after"):
         pts = res[f"largest_forces_{when}"]
         print(f"largest out-of-balance forces {when} the hold (x, y mm; damage; |F| N/mm^3): "
               + "; ".join(f"({p['x']:.3f}, {p['y']:.3f}) {p['damage']:.3f} {p['force']:.3g}" for p in pts))
+    print("| from step | residual min | median | max | F_c (N) | R_x (N) | broken bonds |")
+    print("|---|---|---|---|---|---|---|")
     for r in res["blocks"]:
         print(f"| {r['from_step']} | {r['residual_min']:.3g} | {r['residual_median']:.3g} | {r['residual_max']:.3g} "
               f"| {r['cutting_force_N']:.2f} | {r['reaction_x_N']:.2f} | {r['broken_bonds']} |")
