@@ -183,9 +183,13 @@ def contact_kernel(x, u, v, u_ref, use_ref, active, tip, tool_d, grid_origin, ce
     return the total force on the tool in out[k] per point (N/mm^3, to be summed * V).
 
     A workpiece point found inside the rigid tool is pushed back out along the nearer
-    face normal with c_sh V_tool (1 + depth / r_sh): the point-point forces are bounded
-    (at most c_sh V_tool per tool point), so without this a hard-driven point can pass
-    through the tool's layers (docs/model.md, decision 8)."""
+    face normal with c_sh V_tool depth / r_sh: the point-point forces are bounded (at
+    most c_sh V_tool per tool point), so without this a hard-driven point can pass
+    through the tool's layers (docs/model.md, decision 8).  The penalty starts from zero
+    at the face, the profile of the point-point law of a tool point one r_sh inside, so
+    the tool's force on a point is continuous in its position: a jump at the face leaves
+    a point held against it (in the gap between two surface points, where the surface
+    points push only along the face) with no equilibrium (docs/model.md, decision 8)."""
     n = x.shape[0]
     for k in prange(n):
         out[k, 0] = 0.0
@@ -203,7 +207,7 @@ def contact_kernel(x, u, v, u_ref, use_ref, active, tip, tool_d, grid_origin, ce
         f1 = 0.0
         depth, o0, o1 = penetration(p0, p1, wedge)
         if depth > 0.0:
-            fw = c_sh * vol_tool * (1.0 + depth / r_sh)
+            fw = c_sh * vol_tool * (depth / r_sh)  # continuous: 0 at the face
             f0 += fw * o0
             f1 += fw * o1
         for a in range(max(ci - 1, 0), min(ci + 2, nx)):

@@ -106,4 +106,25 @@ def test_a_point_inside_the_rigid_tool_is_pushed_out_through_the_nearer_face(r_e
     f, s = np.zeros_like(x), np.zeros_like(x)
     tool.apply(x, np.zeros_like(x), np.zeros_like(x), np.ones(1, bool), f, s)
     assert f[0] @ (-nr) > 0.9 * np.linalg.norm(f[0])  # out through the rake face
-    assert np.linalg.norm(f[0]) >= 1.0e6 * 0.02**2 * (1 + 0.1 / 0.02) * 0.999
+    assert np.linalg.norm(f[0]) >= 1.0e6 * 0.02**2 * (0.1 / 0.02) * 0.999
+
+
+@pytest.mark.parametrize("along", [0.5, 0.25])
+def test_the_tool_force_is_continuous_across_its_face(along):
+    """A point crossing the rake face through the gap between two surface points (0.5)
+    or a quarter of the way from one (0.25): the force changes by O(step), not by a jump.  A penalty that
+    jumps by c_sh V at the face gave a point held in the gap no equilibrium: the n = 300
+    cut chattered there (docs/model.md decision 8)."""
+    dx = 0.02
+    g = ToolGeometry(25.0, 20.0, 0.0)
+    tool = ToolContact(g, dx=dx, thickness=1.0, r_sh=dx, c_sh=1.0e6, rake_length=0.6, clearance_length=0.4)
+    nr, _ = g.normals
+    p = (10 + along) * dx * g.rake_dir
+    forces = []
+    for gap in (1e-7 * dx, -1e-7 * dx):  # just outside, just inside
+        x = (p - gap * nr)[None, :]
+        f, s = np.zeros_like(x), np.zeros_like(x)
+        tool.apply(x, np.zeros_like(x), np.zeros_like(x), np.ones(1, bool), f, s)
+        forces.append(f[0].copy())
+    c_sh_v = 1.0e6 * dx**2
+    assert np.linalg.norm(forces[1] - forces[0]) < 1e-5 * c_sh_v
