@@ -26,7 +26,9 @@ settings of perilam.
 
 Nothing is written to RUN_DIR; the output goes to standard output.  The figures in
 docs/cutting.md ("Step cap and increment on fine grids") were made with it from the
-n = 300 default runs.  Not part of ``make validation``: it needs a checkpoint of an
+n = 300 default runs: the diagnostics with the contact penalty that jumped at the tool
+face (up to commit 50b77ce), the hold that relaxes with the continuous penalty of today's
+code.  Not part of ``make validation``: it needs a checkpoint of an
 n = 300 cut, about 25 minutes of one core to make.
 """
 from __future__ import annotations
