@@ -1,0 +1,80 @@
+"""Where did the cut layer go?  Tracks the points of a finished cut through its saved frames.
+
+    .venv/bin/python docs/chip_path.py RUN_DIR
+
+RUN_DIR is a cut's output folder with its frame series (``series/frame_*.vtu`` and
+``series/tool_*.vtu``, written by default).  The script takes the points of the cut layer
+(reference y above the cut line) that end the run behind the tool: their current x more than
+0.2 mm past the tool edge, within 1.5 mm of it in the reference.  For those it prints
+
+- the lowest y each reached in any frame (median and minimum), and the share that went
+  below the cut line: a layer pressed down under the edge that springs back behind it;
+- the share seen inside the tool's wedge (between its rake and clearance faces, past the
+  edge) in at least one frame: a layer that passes through the tool.
+
+A chip rising along the rake face leaves no cut-layer point behind the tool at all.  The
+frames are some 25 000 steps apart, so "seen inside" is a lower bound.  docs/cutting.md
+("Step cap and increment on fine grids") quotes it for the n = 200 and n = 300 default cuts
+at 90 deg.  Not part of ``make validation``: it reads runs of 40-100 minutes.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import meshio
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from perilam.contact import ToolGeometry  # noqa: E402
+
+
+def edge(tool_points: np.ndarray) -> np.ndarray:
+    """The tool edge of a sharp tool: its lowest point (the faces rise from it)."""
+    return tool_points[np.argmin(tool_points[:, 1])]
+
+
+def chip_path(run: Path) -> dict:
+    cfg = json.loads((run / "config.json").read_text())
+    frames = sorted((run / "series").glob("frame_*.vtu"))
+    tools = sorted((run / "series").glob("tool_*.vtu"))
+    if not frames or len(frames) != len(tools):
+        raise SystemExit(f"{run}: no frame series (series/frame_*.vtu with series/tool_*.vtu)")
+    geom = ToolGeometry(cfg["rake_deg"], cfg["clearance_deg"], cfg["edge_radius"])
+    nr, nc = geom.normals
+    cut_line = cfg["height"] - cfg["depth"]
+    last = meshio.read(frames[-1])
+    ref = last.point_data["reference"][:, :2]
+    tip = edge(meshio.read(tools[-1]).points[:, :2])
+    behind = (ref[:, 1] > cut_line) & (last.points[:, 0] > tip[0] + 0.2) & (ref[:, 0] < tip[0] + 1.5)
+    idx = np.flatnonzero(behind)
+    lowest = np.full(len(idx), np.inf)
+    inside = np.zeros(len(idx), dtype=bool)
+    for f, t in zip(frames, tools):
+        pos = meshio.read(f).points[idx, :2]
+        q = pos - edge(meshio.read(t).points[:, :2])
+        lowest = np.minimum(lowest, pos[:, 1])
+        inside |= (q @ nr > 0.0) & (q @ nc > 0.0)
+    out = {"run": str(run), "frames": len(frames), "cut_line_mm": cut_line, "behind_the_tool": int(len(idx))}
+    if len(idx):
+        out.update(lowest_y_median_mm=float(np.median(lowest)), lowest_y_min_mm=float(lowest.min()),
+                   went_below_cut_line=float(np.mean(lowest < cut_line)), seen_inside_tool=float(inside.mean()))
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("run_dir", type=Path)
+    args = ap.parse_args(argv)
+    if not (args.run_dir / "config.json").is_file():
+        ap.error(f"run_dir: {args.run_dir} holds no config.json")
+    print(json.dumps(chip_path(args.run_dir)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
