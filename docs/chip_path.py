@@ -3,9 +3,11 @@
     .venv/bin/python docs/chip_path.py RUN_DIR
 
 RUN_DIR is a cut's output folder with its frame series (``series/frame_*.vtu`` and
-``series/tool_*.vtu``, written by default).  The script takes the points of the cut layer
-(reference y above the cut line) that end the run behind the tool: their current x more than
-0.2 mm past the tool edge, within 1.5 mm of it in the reference.  For those it prints
+``series/tool_*.vtu``, written by default).  The cut layer is the points with reference y
+above the cut line and reference x 0.2-1.5 mm behind the tool's final edge (material the
+tool has passed).  Those that end the run behind the tool (current x more than 0.2 mm
+past the edge, below the line of its clearance face) are counted, with their share of the
+layer; for them it prints
 
 - the lowest y each reached in any frame (median and minimum), and the share that went
   below the cut line: a layer pressed down under the edge that springs back behind it;
@@ -50,7 +52,9 @@ def chip_path(run: Path) -> dict:
     last = meshio.read(frames[-1])
     ref = last.point_data["reference"][:, :2]
     tip = edge(meshio.read(tools[-1]).points[:, :2])
-    behind = (ref[:, 1] > cut_line) & (last.points[:, 0] > tip[0] + 0.2) & (ref[:, 0] < tip[0] + 1.5)
+    layer = (ref[:, 1] > cut_line) & (ref[:, 0] > tip[0] + 0.2) & (ref[:, 0] < tip[0] + 1.5)
+    under = (last.points[:, :2] - tip) @ nc < 0.0  # on the machined side of the clearance face's line
+    behind = layer & (last.points[:, 0] > tip[0] + 0.2) & under
     idx = np.flatnonzero(behind)
     lowest = np.full(len(idx), np.inf)
     inside = np.zeros(len(idx), dtype=bool)
@@ -59,7 +63,8 @@ def chip_path(run: Path) -> dict:
         q = pos - edge(meshio.read(t).points[:, :2])
         lowest = np.minimum(lowest, pos[:, 1])
         inside |= (q @ nr > 0.0) & (q @ nc > 0.0)
-    out = {"run": str(run), "frames": len(frames), "cut_line_mm": cut_line, "behind_the_tool": int(len(idx))}
+    out = {"run": str(run), "frames": len(frames), "cut_line_mm": cut_line, "cut_layer_points": int(layer.sum()),
+           "behind_the_tool": int(len(idx)), "share_behind": float(len(idx) / max(int(layer.sum()), 1))}
     if len(idx):
         out.update(lowest_y_median_mm=float(np.median(lowest)), lowest_y_min_mm=float(lowest.min()),
                    went_below_cut_line=float(np.mean(lowest < cut_line)), seen_inside_tool=float(inside.mean()))
