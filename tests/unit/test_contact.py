@@ -112,9 +112,9 @@ def test_a_point_inside_the_rigid_tool_is_pushed_out_through_the_nearer_face(r_e
 @pytest.mark.parametrize("along", [0.5, 0.25])
 def test_the_tool_force_is_continuous_across_its_face(along):
     """A point crossing the rake face through the gap between two surface points (0.5)
-    or a quarter of the way from one (0.25): the force changes by O(step), not by a jump.  A penalty that
-    jumps by c_sh V at the face gave a point held in the gap no equilibrium: the n = 300
-    cut chattered there (docs/model.md decision 8)."""
+    or a quarter of the way from one (0.25): the force changes by O(step), not by a
+    jump.  A penalty that jumps by c_sh V at the face gave a point held in the gap no
+    equilibrium: the n = 300 cut chattered there (docs/model.md decision 8)."""
     dx = 0.02
     g = ToolGeometry(25.0, 20.0, 0.0)
     tool = ToolContact(g, dx=dx, thickness=1.0, r_sh=dx, c_sh=1.0e6, rake_length=0.6, clearance_length=0.4)
