@@ -4,7 +4,9 @@
         [--pin-damage D] [--fibre-brittle tension|compression|both] [--kinetic]
 
 RUN_DIR is a relaxed cut stopped with a checkpoint (``perilam cut ... --checkpoint-every K``
-and Ctrl-C / SIGTERM, or a folder copied while it runs).  The script rebuilds that run,
+and Ctrl-C / SIGTERM, or a folder copied while it runs); for a finished run (no
+checkpoint, a history.csv) the script prints only its increments, as below, and holds
+nothing.  The script rebuilds that run,
 loads the checkpoint and keeps relaxing the current increment with the tool held where it
 is (the increment's step cap lifted) for ``--steps`` more ADR steps.  It prints first the
 run so far, from the checkpoint's history: its increments, how many ended before the step
@@ -46,6 +48,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from perilam import checkpoint, config, job  # noqa: E402
 from perilam.failure import FAIL_FIBRE  # noqa: E402
+from perilam.scenarios.cutting import CuttingLoading  # noqa: E402
 
 
 def _largest_forces(sim, count: int = 10) -> list[dict]:
@@ -59,14 +62,13 @@ def _largest_forces(sim, count: int = 10) -> list[dict]:
              "force": float(size[i])} for i in top]
 
 
-def increments_so_far(sim) -> dict:
-    """The finished increments of the checkpointed run: an increment's last step is its
-    relaxed (reported) state; it ended before the step cap when it met both relaxation
-    tests (increments.py).  Imbalance per state as the summary's (``Cutting.imbalance``
-    over a window of that one state)."""
-    n = sim.state.step
-    h = sim.history.upto(n)
-    cap = sim.loading.inc.substeps
+def increments_so_far(h: dict, cap: int, wall_s: float) -> dict:
+    """The finished increments of a run's history ``h`` (a checkpoint's or a finished run's
+    history.csv): an increment's last step is its relaxed (reported) state; it ended before
+    the step cap ``cap`` when it met both relaxation tests (increments.py).  Imbalance per
+    state as the summary's (``Cutting.imbalance`` over a window of that one state); the
+    relaxed states' F_c also as means over five equal fifths of the travel so far."""
+    n = len(h["step"])
     ends = np.flatnonzero(h["relaxed"] > 0)
     per = np.diff(np.concatenate([[-1], ends]))
     early = per < cap
@@ -77,14 +79,17 @@ def increments_so_far(sim) -> dict:
     def imbalance(i):
         one[:] = False
         one[i] = True
-        return sim.loading.imbalance(h, one)
+        return CuttingLoading.imbalance(h, one)
 
     imb = np.array([imbalance(i) for i in ends])
     fc = h["cutting_force_N"][ends]
-    out = {"steps": n, "wall_s": round(float(sim.wall_time_s), 1), "ms_per_step": round(1e3 * sim.wall_time_s / max(n, 1), 1),
+    fifth = np.minimum((5 * h["tool_travel_mm"][ends] / h["tool_travel_mm"][ends].max()).astype(int), 4)
+    out = {"steps": n, "wall_s": round(float(wall_s), 1), "ms_per_step": round(1e3 * wall_s / max(n, 1), 1),
            "step_cap": cap, "increments": len(ends), "ended_before_cap": int(early.sum()),
+           "steps_per_increment_median": float(np.median(per)),
            "before_first_capped": first_capped,
-           "travel_before_first_capped_mm": float(h["tool_travel_mm"][ends[first_capped - 1]]) if first_capped else 0.0}
+           "travel_before_first_capped_mm": float(h["tool_travel_mm"][ends[first_capped - 1]]) if first_capped else 0.0,
+           "cutting_force_by_fifth_of_travel_N": [round(float(fc[fifth == k].mean()), 2) for k in range(5) if (fifth == k).any()]}
     if early.any():
         out.update({"relaxed_steps_median": float(np.median(per[early])), "relaxed_steps_mean": float(per[early].mean()),
                     "relaxed_steps_max": int(per[early].max()),
@@ -98,6 +103,16 @@ def increments_so_far(sim) -> dict:
     return out
 
 
+def finished_run(out: Path) -> dict:
+    """``increments_so_far`` of a finished run, from its history.csv and summary.json (no
+    checkpoint, no hold)."""
+    cfg = config.parse(json.loads((out / "config.json").read_text()))
+    table = np.genfromtxt(out / "history.csv", delimiter=",", names=True)
+    h = {k: np.asarray(table[k], dtype=float) for k in table.dtype.names}
+    wall = float(json.loads((out / "summary.json").read_text())["wall_time_s"])
+    return increments_so_far(h, int(cfg.substeps), wall)
+
+
 def hold(out: Path, steps: int, pin_damage: float | None, every: int, fibre_brittle: str | None = None,
          kinetic: bool = False) -> dict:
     cfg = config.parse(json.loads((out / "config.json").read_text()))
@@ -105,7 +120,7 @@ def hold(out: Path, steps: int, pin_damage: float | None, every: int, fibre_brit
         raise SystemExit(f"{out}: not a relaxed cut (substeps > 1)")
     sim = job.build(cfg)
     checkpoint.load(sim, out / checkpoint.NAME, config_text=(out / "config.json").read_text())
-    so_far = increments_so_far(sim)
+    so_far = increments_so_far(sim.history.upto(sim.state.step), sim.loading.inc.substeps, sim.wall_time_s)
     sim.loading.inc.substeps = 2**62  # lift the step cap: the increment ends only by relaxing
     top_before = _largest_forces(sim)
     pinned = 0
@@ -163,7 +178,10 @@ def main(argv=None) -> int:
     ap.add_argument("--kinetic", action="store_true")
     args = ap.parse_args(argv)
     if not (args.run_dir / checkpoint.NAME).is_file():
-        ap.error(f"run_dir: {args.run_dir} holds no {checkpoint.NAME}")
+        if (args.run_dir / "history.csv").is_file():  # a finished run: its increments, no hold
+            print(f"{args.run_dir}: the finished run: " + json.dumps(finished_run(args.run_dir)))
+            return 0
+        ap.error(f"run_dir: {args.run_dir} holds no {checkpoint.NAME} and no history.csv")
     if args.steps < 1 or args.every < 1:
         ap.error("--steps and --every must be >= 1")
     if args.pin_damage is not None and not 0.0 <= args.pin_damage < 1.0:
