@@ -14,7 +14,13 @@ layer; for them it prints
 - the share seen inside the tool's wedge (between its rake and clearance faces, past the
   edge) in at least one frame: a layer that passes through the tool.
 
-A chip rising along the rake face leaves no cut-layer point behind the tool at all.  The
+A chip rising along the rake face leaves no cut-layer point behind the tool at all.
+
+It also measures the fibre bonds of the final state that cross the cut line under the
+passed layer (``crossing_fibre_bonds``): how far each has turned from its reference
+direction (degrees) and its stretch, beside the strength stretches s0 of the run's failure
+law.  A bond turned by tens of degrees at a stretch below s0 is a fibre that has been bent
+over at the cut line without being loaded to its strength: the layer hinges there.  The
 frames are some 25 000 steps apart, so "seen inside" is a lower bound.  docs/cutting.md
 ("Step cap and increment on fine grids") quotes it for the n = 200 and n = 300 default cuts
 at 90 deg.  Not part of ``make validation``: it reads runs of 40-100 minutes.
@@ -33,6 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from perilam.contact import ToolGeometry  # noqa: E402
+from perilam.frames import cutting_phi  # noqa: E402
 
 
 def edge(tool_points: np.ndarray) -> np.ndarray:
@@ -68,6 +75,40 @@ def chip_path(run: Path) -> dict:
     if len(idx):
         out.update(lowest_y_median_mm=float(np.median(lowest)), lowest_y_min_mm=float(lowest.min()),
                    went_below_cut_line=float(np.mean(lowest < cut_line)), seen_inside_tool=float(inside.mean()))
+    out.update(crossing_fibres(run, ref, last.points[:, :2], tip, cut_line))
+    return out
+
+
+def crossing_fibres(run: Path, ref: np.ndarray, cur: np.ndarray, tip: np.ndarray, cut_line: float) -> dict:
+    """Fibre bonds (within the run's tolerance of the fibre axis, inside its horizon) from a
+    point below the cut line to one above it, with reference x 0.2-1.5 mm behind the tool's
+    final edge: their turn from the reference direction and their stretch."""
+    from scipy.spatial import cKDTree
+
+    cfg = json.loads((run / "config.json").read_text())
+    summary = json.loads((run / "summary.json").read_text())
+    pairs = cKDTree(ref).query_pairs(summary["horizon_mm"] * (1 + 1e-9), output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    xi, y = ref[j] - ref[i], cur[j] - cur[i]
+    phi = cutting_phi(cfg["fiber_angle_deg"])
+    off = np.abs((np.arctan2(xi[:, 1], xi[:, 0]) - phi + np.pi / 2) % np.pi - np.pi / 2)
+    lo, hi = np.minimum(ref[i, 1], ref[j, 1]), np.maximum(ref[i, 1], ref[j, 1])
+    xm = 0.5 * (ref[i, 0] + ref[j, 0])
+    sel = (off <= np.radians(cfg["tolerance_deg"]) + 1e-9) & (lo < cut_line) & (hi > cut_line)
+    sel &= (xm > tip[0] + 0.2) & (xm < tip[0] + 1.5)
+    if not sel.any():
+        return {"crossing_fibre_bonds": 0}
+    L, ell = np.linalg.norm(xi[sel], axis=1), np.linalg.norm(y[sel], axis=1)
+    stretch = (ell - L) / L
+    a, b = xi[sel], y[sel]
+    turn = np.degrees(np.abs(np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], np.einsum("ij,ij->i", a, b))))
+    law = summary.get("failure_law", {})
+    out = {"crossing_fibre_bonds": int(sel.sum()),
+           "turn_deg_median": float(np.median(turn)), "turn_deg_p95": float(np.percentile(turn, 95)),
+           "stretch_p5": float(np.percentile(stretch, 5)), "stretch_p95": float(np.percentile(stretch, 95)),
+           "stretch_max": float(stretch.max()), "stretch_min": float(stretch.min())}
+    if "s0_tension" in law:  # the cohesive law's strength stretches (class 1: fibre)
+        out.update(fibre_s0_tension=law["s0_tension"][1], fibre_s0_compression=law["s0_compression"][1])
     return out
 
 

@@ -151,6 +151,9 @@ class _Common(_Strict):
     failure: bool = Field(True, description="bonds break (false: elastic run)")
     failure_law: Literal["cohesive", "study"] = Field(
         "cohesive", description="cohesive: linear softening with the material's fracture energy; study: brittle at the strength stretch")
+    fibre_kink: bool = Field(
+        False, description="a fibre bundle bent over its line past 2 min(Xt, Xc)/E1 (times l^2/dx^2) is severed there "
+        "(docs/model.md decision 19; cohesive law, one ply)")
     preset: Literal["predictive", "study"] = Field(
         "predictive", description="study: the study's whole method (failure law and bond constants study; cutting: the tool moved "
         "every step, 4000 steps); explicit settings override it")
@@ -184,6 +187,13 @@ class _Common(_Strict):
         if self.ply_thickness is not None and self.layup is None:
             raise ValueError("ply_thickness: needs a layup (one ply takes thickness)")
         ply_thicknesses(self.thickness, len(angles), self.ply_thickness)
+        if self.fibre_kink:
+            if self.failure_law != "cohesive":
+                raise ValueError("fibre_kink: needs failure_law = 'cohesive' (the study's brittle law keeps no bond damage to sever)")
+            if self.layup is not None:
+                raise ValueError("fibre_kink: single plies only (no layup)")
+            if self.material.kind != "lamina":
+                raise ValueError("fibre_kink: needs the lamina material (an isotropic body has no fibres)")
         return self
 
     @model_serializer(mode="wrap")

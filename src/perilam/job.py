@@ -82,6 +82,8 @@ def summarise(cfg, sim) -> Result:
         "solver": sim.solver.describe(),
         "units": {"length": "mm", "force": "N", "stress": "MPa", "density": "t/mm^3"},
     }
+    if sim.internal.kink is not None:
+        s["fibre_kink"] = sim.internal.kink.describe()
     s.update(sim.loading.summary(sim, hist, fields))
     s["provenance"] = provenance.collect(sim, sim.started_utc, sim.command)
     return Result(cfg.scenario, s, fields, hist, sim)

@@ -130,6 +130,27 @@ class BondLayout:
         """The flags ``apply_damage_blocks`` sets per block id (none for a full pass)."""
         return self._no_flags
 
+    def _entry_index(self, bonds: np.ndarray) -> np.ndarray:
+        """Flat indices of the entries that carry the directed bonds ``bonds``."""
+        raise NotImplementedError
+
+    def sever(self, bonds: np.ndarray) -> None:
+        """Break the directed bonds ``bonds`` (and their reverses) now: 1 - D = 0 whatever
+        the law's state, for a criterion beside the law (``failure.kink``).  Needs an
+        unfused law (the study's fused check keeps no 1 - D)."""
+        if not self.unfused:
+            raise RuntimeError("sever: needs an unfused failure law")
+        e = np.unique(self._entry_index(np.asarray(bonds, dtype=np.int64)))
+        R = self.R.ravel()
+        self.broken_entries += int(np.count_nonzero(R[e] > 0.0))
+        for a in (R, self.W.ravel(), self.K.ravel(), self.W0.ravel(), self.K0.ravel()):
+            a[e] = 0.0
+        self._after_sever()
+
+    def _after_sever(self) -> None:
+        """What a layout must redo once entries were severed (the stencil: its record of
+        the blocks that hold damage)."""
+
     def bond_state(self) -> dict:
         """Copies of everything the bonds carry that changes, in this layout's own order."""
         d = {"flags": self._flags().copy()}
@@ -220,6 +241,9 @@ class DirectedBonds(BondLayout):
     def _to_directed(self, values, out):
         out[:] = values
 
+    def _entry_index(self, bonds):
+        return np.concatenate([bonds, self.s.reverse[bonds]])
+
 
 class _UndirectedBonds(BondLayout):
     """What the pair and stencil layouts share: one entry per undirected bond (the bond
@@ -227,6 +251,7 @@ class _UndirectedBonds(BondLayout):
     bonds."""
 
     up_idx: np.ndarray
+    _inverse: np.ndarray | None = None  # directed bond -> entry, built on the first ``sever``
 
     def _pair_ok(self) -> np.ndarray:
         ok = self.s.intact != 0
@@ -240,6 +265,18 @@ class _UndirectedBonds(BondLayout):
 
     def _entries(self, values):
         return values
+
+    def _entry_of(self, bonds: np.ndarray) -> np.ndarray:
+        """The entry (index into ``up_idx``) of each directed bond."""
+        if self._inverse is None:
+            inv = np.full(self.s.n_bonds, -1, np.int64)
+            inv[self.up_idx] = np.arange(len(self.up_idx))
+            inv[self.s.reverse[self.up_idx]] = np.arange(len(self.up_idx))
+            self._inverse = inv
+        return self._inverse[bonds]
+
+    def _entry_index(self, bonds):
+        return self._entry_of(bonds)
 
 
 class PairBonds(_UndirectedBonds):
@@ -392,6 +429,12 @@ class StencilBonds(_UndirectedBonds):
     def _entries(self, values):
         return values.ravel()[self.grid.flat]
 
+    def _entry_index(self, bonds):
+        return self.grid.flat[self._entry_of(bonds)]
+
+    def _after_sever(self):
+        self._mark_damaged()
+
 
 def _slot_values(g, values: np.ndarray) -> np.ndarray:
     """A per-point value on the stencil's slots (0 on slots without a point)."""
@@ -418,7 +461,8 @@ class InternalForce:
 
     CHOICES = ("auto",) + tuple(LAYOUTS)
 
-    def __init__(self, system: BondSystem, failure: bool = True, layout: str = "auto", law: FailureLaw | None = None):
+    def __init__(self, system: BondSystem, failure: bool = True, layout: str = "auto", law: FailureLaw | None = None,
+                 kink=None):
         if layout not in self.CHOICES:
             raise ValueError(f"kernel_layout: must be one of {self.CHOICES}, got {layout!r}")
         self.s = system
@@ -430,6 +474,9 @@ class InternalForce:
             self.impl = LAYOUTS[name].build(system, failure, self.n_broken, law)
             if self.impl is not None:
                 break
+        self.kink = kink  # failure.kink.FibreKink or None: severs bent-over fibre bundles before each evaluation
+        if kink is not None and not self.impl.unfused:
+            raise ValueError("fibre_kink: needs a failure law that keeps bond damage (failure_law = 'cohesive')")
 
     @property
     def layout_name(self) -> str:
@@ -449,6 +496,8 @@ class InternalForce:
         self.impl.failure = bool(value)
 
     def __call__(self, u: np.ndarray, out: np.ndarray) -> None:
+        if self.kink is not None and self.impl.failure:
+            self.kink.check(u, self.impl)
         self.impl.evaluate(u, out)
 
     evaluate = __call__
@@ -462,9 +511,14 @@ class InternalForce:
         self.impl.refresh()
 
     def bond_state(self) -> dict:
-        return self.impl.bond_state()
+        d = self.impl.bond_state()
+        if self.kink is not None:
+            d["kink_severed"] = self.kink.severed.copy()
+        return d
 
     def set_bond_state(self, state: dict) -> None:
+        if self.kink is not None and "kink_severed" in state:
+            self.kink.severed[:] = state["kink_severed"]
         self.impl.set_bond_state(state)
 
     def sync_intact(self) -> None:

@@ -31,6 +31,7 @@ from ..forces import BondForce, ContactForce
 from ..laminate import fictitious_density
 from ..layouts import InternalForce
 from ..failure import make_law
+from ..failure.kink import FibreKink
 from ..output import point_fields, vtu_point_data
 from ..simulation import Loading, Simulation
 from ..stats import window_stats
@@ -273,7 +274,8 @@ def build_cutting(cfg: CuttingConfig) -> Simulation:
     body = body.subset(~((d < r_sh) & (body.x[:, 1] > cfg.cut_line) & body.is_material))
     model, interlayer = assemble_stack(cfg, body, cutting_phi, mat)
     law = make_law(cfg.failure_law, mat, model.system, model.family, model.phi, model.body.ply) if cfg.failure else None
-    internal = InternalForce(model.system, failure=cfg.failure, layout=cfg.kernel_layout, law=law)
+    kink = FibreKink(model.system, model.body.region, float(np.atleast_1d(model.phi)[0]), mat, model.body.dx) if cfg.fibre_kink and cfg.failure else None
+    internal = InternalForce(model.system, failure=cfg.failure, layout=cfg.kernel_layout, law=law, kink=kink)
     extra = tool.stiffness_bound()
     if interlayer is not None:
         extra = extra + interlayer.stiffness_bound()

@@ -19,6 +19,7 @@ from ..forces import BondForce
 from ..laminate import fictitious_density
 from ..layouts import InternalForce
 from ..failure import make_law
+from ..failure.kink import FibreKink
 from ..model import cut_bonds
 from ..simulation import Loading, Simulation
 from ..solvers import AdaptiveDynamicRelaxation, VelocityVerlet
@@ -184,7 +185,8 @@ def build_tension(cfg: TensionConfig) -> Simulation:
     if cfg.notch_length > 0:  # an edge notch from the left edge at mid-length, through every ply
         cut_bonds(model.system, 0.5 * cfg.length, -np.inf, cfg.notch_length, model.body.x)
     law = make_law(cfg.failure_law, mat, model.system, model.family, model.phi, model.body.ply) if cfg.failure else None
-    internal = InternalForce(model.system, failure=cfg.failure, layout=cfg.kernel_layout, law=law)
+    kink = FibreKink(model.system, model.body.region, float(np.atleast_1d(model.phi)[0]), mat, model.body.dx) if cfg.fibre_kink and cfg.failure else None
+    internal = InternalForce(model.system, failure=cfg.failure, layout=cfg.kernel_layout, law=law, kink=kink)
     terms = [BondForce(internal)]
     lam = fictitious_density(model.system)
     if interlayer is not None:

@@ -1,0 +1,138 @@
+"""Fibre kink: a fibre bundle breaks where its fibre line is bent over (docs/model.md
+decision 19).
+
+The bonds of this model resist only their stretch.  A fibre line is a chain of fibre bonds
+along the fibre axis, one point (one bundle dx wide) across; once the matrix and arbitrary
+bonds around it have failed, the chain has no bending stiffness of its own, and a tool can
+fold it over at the cut line without stretching any fibre bond (docs/cutting.md, "Where the
+cut layer goes": the fibre bonds crossing the cut line behind the tool turned by 15-104 deg
+at stretches below their strength).  A real bundle breaks long before: bent over an angle
+psi at a point of its line, with segments of length l and a bundle width w = dx^2 / l (the
+area dx^2 of a point over its segment), its outer fibres strain by
+
+    eps = kappa w / 2 = (psi / l) (dx^2 / l) / 2 = psi dx^2 / (2 l^2)
+
+so it breaks when eps reaches the fibre failure strain, the smaller of Xt/E1 and Xc/E1
+(either side of a bent bundle may fail first):
+
+    psi_c = 2 min(Xt, Xc) / E1 * l^2 / dx^2
+
+The kink angle of point k on its fibre line (neighbours k- and k+ one segment apart) is the
+angle between the deformed segments y(k+) - y(k) and y(k) - y(k-), zero under any uniform
+strain and any rigid motion.  Where it exceeds psi_c, every fibre bond of that line across
+the segment (k, k+) is broken: the bundle is severed there.  It is a strength criterion: a
+severed bond dissipates the elastic energy it held, not a fibre fracture energy (the
+energy-equivalent bending softening of a bundle dx wide would need a kink of about 20 rad
+at n = 300; decision 19).  Opt-in (``fibre_kink = true``) and for single plies.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ..body import MATERIAL
+from ..errors import ConfigurationError
+from . import FAIL_FIBRE
+
+
+@njit(parallel=True, cache=True)
+def kink_angle_kernel(x, u, vertex, up, down, psi):
+    """psi_k = |angle between y(k+) - y(k) and y(k) - y(k-)| for every vertex k (module
+    docstring), y = x + u."""
+    for t in prange(len(vertex)):
+        k, a, b = vertex[t], up[t], down[t]
+        ax = x[a, 0] + u[a, 0] - x[k, 0] - u[k, 0]
+        ay = x[a, 1] + u[a, 1] - x[k, 1] - u[k, 1]
+        bx = x[k, 0] + u[k, 0] - x[b, 0] - u[b, 0]
+        by = x[k, 1] + u[k, 1] - x[b, 1] - u[b, 1]
+        psi[t] = abs(np.arctan2(bx * ay - by * ax, ax * bx + ay * by))
+
+
+def _grid_index(x: np.ndarray, dx: float):
+    """Integer lattice coordinates of the points and a lookup (i, j) -> point (-1: none)."""
+    ij = np.rint((x - x.min(axis=0)) / dx).astype(np.int64)
+    ny = int(ij[:, 1].max()) + 3
+    keys = ij[:, 0] * ny + ij[:, 1]
+    order = np.argsort(keys)
+    sk = keys[order]
+
+    def find(q: np.ndarray) -> np.ndarray:
+        qk = q[:, 0] * ny + q[:, 1]
+        pos = np.clip(np.searchsorted(sk, qk), 0, len(sk) - 1)
+        hit = (sk[pos] == qk) & (q[:, 1] >= 0) & (q[:, 1] < ny)
+        return np.where(hit, order[pos], -1)
+
+    return ij, find
+
+
+class FibreKink:
+    """The kink criterion over the fibre lines of one ply (module docstring).
+
+    ``vertex, up, down``  the points k, k+, k- of every kink vertex (int32)
+    ``sever_ptr, sever``  CSR: the directed fibre bonds across the segment (k, k+)
+    ``psi_c``             the critical kink angle, rad
+    """
+
+    def __init__(self, system, region: np.ndarray, phi: float, material, dx: float):
+        if not getattr(material, "anisotropic", False):
+            raise ConfigurationError("fibre_kink", "needs the lamina material (an isotropic body has no fibres)")
+        x, offsets, nbr = system.x, system.offsets, system.neighbours
+        owner = np.repeat(np.arange(len(x)), np.diff(offsets))
+        xi = x[nbr] - x[owner]
+        f = np.array([np.cos(phi), np.sin(phi)])
+        fibre = system.fail_class == FAIL_FIBRE
+        ij, find = _grid_index(x, dx)
+        d_ij = ij[nbr] - ij[owner]
+        if not fibre.any():
+            raise ConfigurationError("fibre_kink", "the family holds no fibre bond at this fibre angle")
+        # the segment: the shortest lattice offset among the fibre bonds, pointing along +f
+        cand = d_ij[fibre]
+        length = np.hypot(cand[:, 0], cand[:, 1])
+        seg = cand[np.argmin(np.where(cand @ f > 0, length, np.inf))]
+        self.segment_mm = float(np.hypot(*seg) * dx)
+        self.psi_c = float(2.0 * min(material.Xt, material.Xc) / material.E1 * (seg @ seg))
+        # vertices: material points with both neighbours on their fibre line
+        up, down = find(ij + seg), find(ij - seg)
+        ok = (up >= 0) & (down >= 0) & (region == MATERIAL)
+        vertex = np.flatnonzero(ok)
+        # fibre bonds along the line: d = m seg with m != 0; bond a -> b crosses the
+        # segments (a + i seg, a + (i+1) seg), i = 0..m-1 (from the lower end for m < 0)
+        cross = d_ij[:, 0] * seg[1] - d_ij[:, 1] * seg[0]
+        along = fibre & (cross == 0)
+        m = np.where(along, (d_ij @ seg) // int(seg @ seg), 0)
+        bonds = np.flatnonzero(along & (m != 0))
+        start = np.where((m[bonds] > 0)[:, None], ij[owner[bonds]], ij[nbr[bonds]])
+        reps = np.abs(m[bonds])
+        b_rep = np.repeat(bonds, reps)
+        i_rep = np.concatenate([np.arange(r) for r in reps]) if len(reps) else np.zeros(0, np.int64)
+        at = find(np.repeat(start, reps, axis=0) + i_rep[:, None] * seg)
+        slot = np.full(len(x), -1, np.int64)
+        slot[vertex] = np.arange(len(vertex))
+        t = slot[np.where(at >= 0, at, 0)]
+        keep = (at >= 0) & (t >= 0)
+        t, b_rep = t[keep], b_rep[keep]
+        order = np.argsort(t, kind="stable")
+        self.sever = b_rep[order].astype(np.int64)
+        self.sever_ptr = np.concatenate([[0], np.cumsum(np.bincount(t, minlength=len(vertex)))]).astype(np.int64)
+        self.vertex = vertex.astype(np.int32)
+        self.up = up[vertex].astype(np.int32)
+        self.down = down[vertex].astype(np.int32)
+        self.severed = np.zeros(len(vertex), np.uint8)  # vertices whose bundle has been severed
+        self.psi = np.zeros(len(vertex))
+        self.x = x
+
+    def check(self, u: np.ndarray, layout) -> int:
+        """Sever the bundles bent past psi_c at displacements u (``layout.sever``); returns
+        the number of vertices severed now."""
+        kink_angle_kernel(self.x, u, self.vertex, self.up, self.down, self.psi)
+        hit = np.flatnonzero((self.psi > self.psi_c) & (self.severed == 0))
+        if len(hit) == 0:
+            return 0
+        ids = np.concatenate([self.sever[self.sever_ptr[t]:self.sever_ptr[t + 1]] for t in hit])
+        layout.sever(ids)
+        self.severed[hit] = 1
+        return len(hit)
+
+    def describe(self) -> dict:
+        return {"psi_c_rad": self.psi_c, "segment_mm": self.segment_mm, "vertices": int(len(self.vertex)),
+                "severed": int(self.severed.sum())}

@@ -1,0 +1,120 @@
+"""failure/kink.py: a fibre bundle bent over its line past psi_c is severed across one
+segment, and nothing else is (docs/model.md decision 19)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from perilam import config, job
+from perilam.body import MATERIAL
+from perilam.failure import FAIL_FIBRE
+from perilam.failure.kink import kink_angle_kernel
+
+
+def _plate(angle=0.0, layout="auto"):
+    """A 24 x 24 plain plate in the tension frame (angle 0: fibres along y, the load axis)."""
+    cfg = config.parse({"scenario": "tension", "nx": 24, "ny": 24, "width": 6.0, "length": 6.0, "hole_diameter": 0.0,
+                        "fiber_angle_deg": angle, "fibre_kink": True, "kernel_layout": layout})
+    return job.build(cfg)
+
+
+@pytest.mark.parametrize("angle", [0.0, 45.0])
+def test_no_bundle_kinks_under_a_uniform_strain_or_a_rigid_rotation(angle):
+    """A kink measure that saw a homogeneous deformation would break an intact plate: psi
+    must be zero (to round-off) for a 5 % general strain and for a 30 deg rotation."""
+    sim = _plate(angle)
+    k = sim.internal.kink
+    x = sim.body.x
+    c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
+    for F in (np.array([[1.05, 0.03], [-0.02, 0.97]]), np.array([[c, -s], [s, c]])):
+        u = x @ F.T - x
+        psi = np.zeros(len(k.vertex))
+        kink_angle_kernel(x, u, k.vertex, k.up, k.down, psi)
+        assert psi.max() < 1e-9
+    # the segment is the shortest fibre offset: dx along y at 0 deg, dx sqrt 2 at 45 deg
+    assert k.segment_mm == pytest.approx(sim.body.dx * (1.0 if angle == 0 else np.sqrt(2.0)))
+
+
+def _kinked(sim, factor):
+    """u_x = tan(alpha) (y - y0) above the row y0: the vertices on that row are kinked by
+    alpha = factor psi_c, every other vertex by 0."""
+    x = sim.body.x
+    rows = np.unique(np.round(x[sim.body.region == MATERIAL, 1], 9))
+    y0 = rows[len(rows) // 2]
+    alpha = factor * sim.internal.kink.psi_c
+    u = np.zeros_like(x)
+    u[:, 0] = np.tan(alpha) * np.maximum(x[:, 1] - y0, 0.0)
+    return u, y0
+
+
+@pytest.mark.parametrize("factor", [1.5, 0.5])
+def test_a_bundle_bent_past_psi_c_is_severed_across_one_segment(factor):
+    """Bent by 1.5 psi_c at one row, exactly the fibre bonds that cross the segment above
+    that row are broken (6 pairs per interior column at delta = 3 dx: spans 1, 2 and 3
+    segments); bent by 0.5 psi_c, none."""
+    sim = _plate(0.0)
+    u, y0 = _kinked(sim, factor)
+    out = np.zeros_like(u)
+    sim.internal(u, out)
+    sim.internal.sync_intact()
+    s = sim.system
+    owner = np.repeat(np.arange(s.n_points), np.diff(s.offsets))
+    ya, yb = s.x[owner, 1], s.x[s.neighbours, 1]
+    fibre = s.fail_class == FAIL_FIBRE
+    crossing = fibre & (np.minimum(ya, yb) < y0 + 0.5 * sim.body.dx) & (np.maximum(ya, yb) > y0 + 0.5 * sim.body.dx)
+    broken = fibre & (s.remaining == 0.0)
+    if factor > 1:
+        assert crossing.any()
+        assert np.array_equal(broken, crossing)
+        per_column = np.bincount(np.floor(s.x[owner[crossing & (ya < yb)], 0] / sim.body.dx).astype(int))
+        assert np.median(per_column[per_column > 0]) == 6
+    else:
+        assert not broken.any()
+
+
+def test_every_layout_severs_the_same_bonds_and_gives_the_same_forces():
+    """Severing goes through each layout's own entry order; the result must be the same
+    bonds and the same force density (to float32 rounding of the kernels)."""
+    res = {}
+    for layout in ("stencil", "pairs", "directed"):
+        sim = _plate(0.0, layout)
+        assert sim.internal.layout_name == layout
+        u, _ = _kinked(sim, 1.5)
+        out = np.zeros_like(u)
+        sim.internal(u, out)
+        sim.internal(u, out)  # a second evaluation: the severed bonds stay severed
+        sim.internal.sync_intact()
+        res[layout] = (sim.system.remaining.copy(), out.copy())
+    R0, f0 = res["directed"]
+    scale = np.abs(f0).max()
+    for layout in ("stencil", "pairs"):
+        R, f = res[layout]
+        assert np.array_equal(R == 0.0, R0 == 0.0)
+        assert np.abs(f - f0).max() < 1e-5 * scale
+
+
+def test_the_kink_needs_the_cohesive_law_and_one_ply():
+    for extra, word in (({"failure_law": "study"}, "cohesive"), ({"layup": "0/90"}, "single")):
+        data = {"scenario": "cutting", "fibre_kink": True, **extra}
+        with pytest.raises(ValidationError) as e:
+            config.parse(data)
+        line = config.format_errors(e.value)[0]
+        assert line.startswith("fibre_kink:") and word in line
+
+
+def test_the_severed_bundles_travel_with_the_bond_state():
+    """Checkpoints carry the bond state: a restored run must know which bundles it has
+    severed (and keep their bonds broken)."""
+    sim = _plate(0.0)
+    u, _ = _kinked(sim, 1.5)
+    sim.internal(u, np.zeros_like(u))
+    state = sim.internal.bond_state()
+    n = int(sim.internal.kink.severed.sum())
+    assert n > 0 and int(state["kink_severed"].sum()) == n
+    fresh = _plate(0.0)
+    fresh.internal.set_bond_state(state)
+    fresh.internal.sync_intact()
+    sim.internal.sync_intact()
+    assert int(fresh.internal.kink.severed.sum()) == n
+    assert np.array_equal(fresh.system.remaining == 0.0, sim.system.remaining == 0.0)
