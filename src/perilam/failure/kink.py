@@ -48,6 +48,28 @@ def kink_angle_kernel(x, u, vertex, up, down, psi):
         psi[t] = abs(np.arctan2(bx * ay - by * ax, ax * bx + ay * by))
 
 
+@njit(cache=True)
+def kink_hits_kernel(x, u, vertex, up, down, tan_c, severed, hits):
+    """The vertices not yet severed whose kink angle passes psi_c (tan_c = tan psi_c):
+    |cross| > tan_c dot, or the segments at more than 90 deg (dot <= 0); their indices go
+    into ``hits``, their count is returned.  The same angle as ``kink_angle_kernel``
+    without its arctangent, in one sequential pass (cheap beside the bond forces)."""
+    n = 0
+    for t in range(len(vertex)):
+        if severed[t]:
+            continue
+        k, a, b = vertex[t], up[t], down[t]
+        ax = x[a, 0] + u[a, 0] - x[k, 0] - u[k, 0]
+        ay = x[a, 1] + u[a, 1] - x[k, 1] - u[k, 1]
+        bx = x[k, 0] + u[k, 0] - x[b, 0] - u[b, 0]
+        by = x[k, 1] + u[k, 1] - x[b, 1] - u[b, 1]
+        dot = ax * bx + ay * by
+        if dot <= 0.0 or abs(bx * ay - by * ax) > tan_c * dot:
+            hits[n] = t
+            n += 1
+    return n
+
+
 def _grid_index(x: np.ndarray, dx: float):
     """Integer lattice coordinates of the points and a lookup (i, j) -> point (-1: none)."""
     ij = np.rint((x - x.min(axis=0)) / dx).astype(np.int64)
@@ -118,16 +140,17 @@ class FibreKink:
         self.up = up[vertex].astype(np.int32)
         self.down = down[vertex].astype(np.int32)
         self.severed = np.zeros(len(vertex), np.uint8)  # vertices whose bundle has been severed
-        self.psi = np.zeros(len(vertex))
+        self._hits = np.zeros(len(vertex), np.int64)
+        self._tan_c = float(np.tan(self.psi_c))
         self.x = x
 
     def check(self, u: np.ndarray, layout) -> int:
         """Sever the bundles bent past psi_c at displacements u (``layout.sever``); returns
         the number of vertices severed now."""
-        kink_angle_kernel(self.x, u, self.vertex, self.up, self.down, self.psi)
-        hit = np.flatnonzero((self.psi > self.psi_c) & (self.severed == 0))
-        if len(hit) == 0:
+        n = kink_hits_kernel(self.x, u, self.vertex, self.up, self.down, self._tan_c, self.severed, self._hits)
+        if n == 0:
             return 0
+        hit = self._hits[:n]
         ids = np.concatenate([self.sever[self.sever_ptr[t]:self.sever_ptr[t + 1]] for t in hit])
         layout.sever(ids)
         self.severed[hit] = 1
