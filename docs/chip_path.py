@@ -20,7 +20,9 @@ It also measures the fibre bonds of the final state that cross the cut line unde
 passed layer (``crossing_fibre_bonds``): how far each has turned from its reference
 direction (degrees) and its stretch, beside the strength stretches s0 of the run's failure
 law.  A bond turned by tens of degrees at a stretch below s0 is a fibre that has been bent
-over at the cut line without being loaded to its strength: the layer hinges there.  The
+over at the cut line without being loaded to its strength: the layer hinges there.  (The
+frames carry no bond damage, so a broken bond, one severed by ``--fibre-kink`` say, counts
+with the stretch of the gap between its points.)  The
 frames are some 25 000 steps apart, so "seen inside" is a lower bound.  docs/cutting.md
 ("Step cap and increment on fine grids") quotes it for the n = 200 and n = 300 default cuts
 at 90 deg.  Not part of ``make validation``: it reads runs of 40-100 minutes.
