@@ -25,7 +25,9 @@ and the base class does the rest the same way for all: the failure law (``failur
 fused into the dilatation pass for the study's law, else stretch -> law -> W = (1 - D) W0,
 K = (1 - D) K0 -> kernels, over the blocks the stretch pass returned: all entries, or on
 the stencil only the row segments that left the law's elastic interval or hold damage),
-bond state for snapshots and checkpoints, broken-bond count, damage and dissipated energy.  ``InternalForce`` only selects a layout ("auto" takes the
+bond state for snapshots and checkpoints, broken-bond count, damage and dissipated energy,
+and ``sever(bonds)``, which breaks given bonds at once for a criterion beside the law (the
+fibre kink of ``failure.kink``, which ``InternalForce`` runs before each evaluation).  ``InternalForce`` only selects a layout ("auto" takes the
 fastest that applies).  A new backend (a GPU one, say) is one new class and a line in
 ``LAYOUTS``; a new failure law changes nothing here.
 """

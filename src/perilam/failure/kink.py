@@ -22,8 +22,8 @@ angle between the deformed segments y(k+) - y(k) and y(k) - y(k-), zero under an
 strain and any rigid motion.  Where it exceeds psi_c, every fibre bond of that line across
 the segment (k, k+) is broken: the bundle is severed there.  It is a strength criterion: a
 severed bond dissipates the elastic energy it held, not a fibre fracture energy (the
-energy-equivalent bending softening of a bundle dx wide would need a kink of about 20 rad
-at n = 300; decision 19).  Opt-in (``fibre_kink = true``) and for single plies.
+energy-equivalent bending softening of a bundle dx wide would need a kink of 11 rad at
+n = 100 and 32 rad at n = 300; decision 19).  Opt-in (``fibre_kink = true``) and for single plies.
 """
 from __future__ import annotations
 
