@@ -12,7 +12,8 @@ layer; for them it prints
 - the lowest y each reached in any frame (median and minimum), and the share that went
   below the cut line: a layer pressed down under the edge that springs back behind it;
 - the share seen inside the tool's wedge (between its rake and clearance faces, past the
-  edge) in at least one frame: a layer that passes through the tool.
+  edge) in at least one frame: a layer that passes through the tool;
+- the rows (reference y) they came from.
 
 A chip rising along the rake face leaves no cut-layer point behind the tool at all.
 
@@ -76,7 +77,8 @@ def chip_path(run: Path) -> dict:
            "behind_the_tool": int(len(idx)), "share_behind": float(len(idx) / max(int(layer.sum()), 1))}
     if len(idx):
         out.update(lowest_y_median_mm=float(np.median(lowest)), lowest_y_min_mm=float(lowest.min()),
-                   went_below_cut_line=float(np.mean(lowest < cut_line)), seen_inside_tool=float(inside.mean()))
+                   went_below_cut_line=float(np.mean(lowest < cut_line)), seen_inside_tool=float(inside.mean()),
+                   behind_reference_rows_mm=np.unique(np.round(ref[idx, 1], 6)).tolist())
     out.update(crossing_fibres(run, ref, last.points[:, :2], tip, cut_line))
     return out
 

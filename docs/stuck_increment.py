@@ -67,7 +67,8 @@ def increments_so_far(h: dict, cap: int, wall_s: float) -> dict:
     history.csv): an increment's last step is its relaxed (reported) state; it ended before
     the step cap ``cap`` when it met both relaxation tests (increments.py).  Imbalance per
     state as the summary's (``Cutting.imbalance`` over a window of that one state); the
-    relaxed states' F_c also as means over five equal fifths of the travel so far."""
+    relaxed states' F_c also as means over five equal fifths of the travel so far, and as
+    their median and 90th percentile (a sawtooth's floor and peaks)."""
     n = len(h["step"])
     ends = np.flatnonzero(h["relaxed"] > 0)
     per = np.diff(np.concatenate([[-1], ends]))
@@ -89,7 +90,8 @@ def increments_so_far(h: dict, cap: int, wall_s: float) -> dict:
            "steps_per_increment_median": float(np.median(per)),
            "before_first_capped": first_capped,
            "travel_before_first_capped_mm": float(h["tool_travel_mm"][ends[first_capped - 1]]) if first_capped else 0.0,
-           "cutting_force_by_fifth_of_travel_N": [round(float(fc[fifth == k].mean()), 2) for k in range(5) if (fifth == k).any()]}
+           "cutting_force_by_fifth_of_travel_N": [round(float(fc[fifth == k].mean()), 2) for k in range(5) if (fifth == k).any()],
+           "cutting_force_median_N": float(np.median(fc)), "cutting_force_p90_N": float(np.percentile(fc, 90))}
     if early.any():
         out.update({"relaxed_steps_median": float(np.median(per[early])), "relaxed_steps_mean": float(per[early].mean()),
                     "relaxed_steps_max": int(per[early].max()),

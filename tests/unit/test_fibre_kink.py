@@ -9,7 +9,7 @@ from pydantic import ValidationError
 from perilam import config, job
 from perilam.body import MATERIAL
 from perilam.failure import FAIL_FIBRE
-from perilam.failure.kink import kink_angle_kernel
+from perilam.failure.kink import kink_hits_kernel
 
 
 def _plate(angle=0.0, layout="auto"):
@@ -21,17 +21,24 @@ def _plate(angle=0.0, layout="auto"):
 
 @pytest.mark.parametrize("angle", [0.0, 45.0])
 def test_no_bundle_kinks_under_a_uniform_strain_or_a_rigid_rotation(angle):
-    """A kink measure that saw a homogeneous deformation would break an intact plate: psi
-    must be zero (to round-off) for a 5 % general strain and for a 30 deg rotation."""
+    """A kink measure that saw a homogeneous deformation would break an intact plate: no
+    vertex may pass a kink of 1e-9 rad (zero to round-off) under a 5 % general strain or a
+    30 deg rotation."""
     sim = _plate(angle)
     k = sim.internal.kink
     x = sim.body.x
     c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
     for F in (np.array([[1.05, 0.03], [-0.02, 0.97]]), np.array([[c, -s], [s, c]])):
         u = x @ F.T - x
-        psi = np.zeros(len(k.vertex))
-        kink_angle_kernel(x, u, k.vertex, k.up, k.down, psi)
-        assert psi.max() < 1e-9
+        hits = np.zeros(len(k.vertex), np.int64)
+        assert kink_hits_kernel(x, u, k.vertex, k.up, k.down, np.tan(1e-9), k.severed, hits) == 0
+    # not vacuous: the same threshold catches a bend of 1e-6 rad at mid-height
+    y0 = np.median(x[:, 1])
+    u = np.zeros_like(x)
+    u[:, 0] = 1e-6 * np.maximum(x[:, 1] - y0, 0.0) * (1.0 if angle == 0 else 0.0)
+    u[:, 1] = 1e-6 * np.maximum(x[:, 0] - np.median(x[:, 0]), 0.0) * (0.0 if angle == 0 else 1.0)
+    hits = np.zeros(len(k.vertex), np.int64)
+    assert kink_hits_kernel(x, u, k.vertex, k.up, k.down, np.tan(1e-9), k.severed, hits) > 0
     # the segment is the shortest fibre offset: dx along y at 0 deg, dx sqrt 2 at 45 deg
     assert k.segment_mm == pytest.approx(sim.body.dx * (1.0 if angle == 0 else np.sqrt(2.0)))
 

@@ -28,32 +28,19 @@ n = 100 and 32 rad at n = 300; decision 19).  Opt-in (``fibre_kink = true``) and
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..body import MATERIAL
 from ..errors import ConfigurationError
 from . import FAIL_FIBRE
 
 
-@njit(parallel=True, cache=True)
-def kink_angle_kernel(x, u, vertex, up, down, psi):
-    """psi_k = |angle between y(k+) - y(k) and y(k) - y(k-)| for every vertex k (module
-    docstring), y = x + u."""
-    for t in prange(len(vertex)):
-        k, a, b = vertex[t], up[t], down[t]
-        ax = x[a, 0] + u[a, 0] - x[k, 0] - u[k, 0]
-        ay = x[a, 1] + u[a, 1] - x[k, 1] - u[k, 1]
-        bx = x[k, 0] + u[k, 0] - x[b, 0] - u[b, 0]
-        by = x[k, 1] + u[k, 1] - x[b, 1] - u[b, 1]
-        psi[t] = abs(np.arctan2(bx * ay - by * ax, ax * bx + ay * by))
-
-
 @njit(cache=True)
 def kink_hits_kernel(x, u, vertex, up, down, tan_c, severed, hits):
     """The vertices not yet severed whose kink angle passes psi_c (tan_c = tan psi_c):
     |cross| > tan_c dot, or the segments at more than 90 deg (dot <= 0); their indices go
-    into ``hits``, their count is returned.  The same angle as ``kink_angle_kernel``
-    without its arctangent, in one sequential pass (cheap beside the bond forces)."""
+    into ``hits``, their count is returned.  One sequential pass without an arctangent
+    (cheap beside the bond forces)."""
     n = 0
     for t in range(len(vertex)):
         if severed[t]:
@@ -68,6 +55,12 @@ def kink_hits_kernel(x, u, vertex, up, down, tan_c, severed, hits):
             hits[n] = t
             n += 1
     return n
+
+
+def _csr_entries(ptr: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """The entry indices ptr[r] .. ptr[r + 1] - 1 of the rows ``rows``, concatenated."""
+    start, count = ptr[rows], ptr[rows + 1] - ptr[rows]
+    return np.repeat(start - np.cumsum(count) + count, count) + np.arange(int(count.sum()))
 
 
 def _grid_index(x: np.ndarray, dx: float):
@@ -96,17 +89,14 @@ class FibreKink:
     """
 
     def __init__(self, system, region: np.ndarray, phi: float, material, dx: float):
-        if not getattr(material, "anisotropic", False):
-            raise ConfigurationError("fibre_kink", "needs the lamina material (an isotropic body has no fibres)")
         x, offsets, nbr = system.x, system.offsets, system.neighbours
         owner = np.repeat(np.arange(len(x)), np.diff(offsets))
-        xi = x[nbr] - x[owner]
         f = np.array([np.cos(phi), np.sin(phi)])
         fibre = system.fail_class == FAIL_FIBRE
         ij, find = _grid_index(x, dx)
         d_ij = ij[nbr] - ij[owner]
-        if not fibre.any():
-            raise ConfigurationError("fibre_kink", "the family holds no fibre bond at this fibre angle")
+        if not fibre.any():  # an isotropic body, or no fibre bond at this angle
+            raise ConfigurationError("fibre_kink", "the family holds no fibre bond (needs the lamina material)")
         # the segment: the shortest lattice offset among the fibre bonds, pointing along +f
         cand = d_ij[fibre]
         length = np.hypot(cand[:, 0], cand[:, 1])
@@ -126,7 +116,7 @@ class FibreKink:
         start = np.where((m[bonds] > 0)[:, None], ij[owner[bonds]], ij[nbr[bonds]])
         reps = np.abs(m[bonds])
         b_rep = np.repeat(bonds, reps)
-        i_rep = np.concatenate([np.arange(r) for r in reps]) if len(reps) else np.zeros(0, np.int64)
+        i_rep = np.arange(int(reps.sum())) - np.repeat(np.cumsum(reps) - reps, reps)  # 0 .. |m| - 1 per bond
         at = find(np.repeat(start, reps, axis=0) + i_rep[:, None] * seg)
         slot = np.full(len(x), -1, np.int64)
         slot[vertex] = np.arange(len(vertex))
@@ -151,8 +141,7 @@ class FibreKink:
         if n == 0:
             return 0
         hit = self._hits[:n]
-        ids = np.concatenate([self.sever[self.sever_ptr[t]:self.sever_ptr[t + 1]] for t in hit])
-        layout.sever(ids)
+        layout.sever(self.sever[_csr_entries(self.sever_ptr, hit)])
         self.severed[hit] = 1
         return len(hit)
 
