@@ -153,7 +153,7 @@ class _Common(_Strict):
         "cohesive", description="cohesive: linear softening with the material's fracture energy; study: brittle at the strength stretch")
     fibre_kink: bool = Field(
         False, description="a fibre bundle bent over its line past 2 min(Xt, Xc)/E1 (times l^2/dx^2) is severed there "
-        "(docs/model.md decision 19; cohesive law, one ply)")
+        "(docs/model.md decision 19; cohesive law; in a laminate, each ply on its own lines)")
     preset: Literal["predictive", "study"] = Field(
         "predictive", description="study: the study's whole method (failure law and bond constants study; cutting: the tool moved "
         "every step, 4000 steps); explicit settings override it")
@@ -190,8 +190,6 @@ class _Common(_Strict):
         if self.fibre_kink:
             if self.failure_law != "cohesive":
                 raise ValueError("fibre_kink: needs failure_law = 'cohesive' (the study's brittle law keeps no bond damage to sever)")
-            if self.layup is not None:
-                raise ValueError("fibre_kink: single plies only (no layup)")
             if self.material.kind != "lamina":
                 raise ValueError("fibre_kink: needs the lamina material (an isotropic body has no fibres)")
         return self

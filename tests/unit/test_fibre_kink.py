@@ -8,7 +8,7 @@ from pydantic import ValidationError
 
 from perilam import config, job
 from perilam.body import MATERIAL
-from perilam.failure import FAIL_FIBRE
+from perilam.failure import FAIL_FIBRE, N_CLASSES
 from perilam.failure.kink import kink_hits_kernel
 
 
@@ -31,14 +31,14 @@ def test_no_bundle_kinks_under_a_uniform_strain_or_a_rigid_rotation(angle):
     for F in (np.array([[1.05, 0.03], [-0.02, 0.97]]), np.array([[c, -s], [s, c]])):
         u = x @ F.T - x
         hits = np.zeros(len(k.vertex), np.int64)
-        assert kink_hits_kernel(x, u, k.vertex, k.up, k.down, np.tan(1e-9), k.severed, hits) == 0
+        assert kink_hits_kernel(x, u, k.vertex, k.up, k.down, np.full(len(k.vertex), np.tan(1e-9)), k.severed, hits) == 0
     # not vacuous: the same threshold catches a bend of 1e-6 rad at mid-height
     y0 = np.median(x[:, 1])
     u = np.zeros_like(x)
     u[:, 0] = 1e-6 * np.maximum(x[:, 1] - y0, 0.0) * (1.0 if angle == 0 else 0.0)
     u[:, 1] = 1e-6 * np.maximum(x[:, 0] - np.median(x[:, 0]), 0.0) * (0.0 if angle == 0 else 1.0)
     hits = np.zeros(len(k.vertex), np.int64)
-    assert kink_hits_kernel(x, u, k.vertex, k.up, k.down, np.tan(1e-9), k.severed, hits) > 0
+    assert kink_hits_kernel(x, u, k.vertex, k.up, k.down, np.full(len(k.vertex), np.tan(1e-9)), k.severed, hits) > 0
     # the segment is the shortest fibre offset: dx along y at 0 deg, dx sqrt 2 at 45 deg
     assert k.segment_mm == pytest.approx(sim.body.dx * (1.0 if angle == 0 else np.sqrt(2.0)))
 
@@ -101,13 +101,41 @@ def test_every_layout_severs_the_same_bonds_and_gives_the_same_forces():
         assert np.abs(f - f0).max() < 1e-5 * scale
 
 
-def test_the_kink_needs_the_cohesive_law_and_one_ply():
-    for extra, word in (({"failure_law": "study"}, "cohesive"), ({"layup": "0/90"}, "single")):
-        data = {"scenario": "cutting", "fibre_kink": True, **extra}
-        with pytest.raises(ValidationError) as e:
-            config.parse(data)
-        line = config.format_errors(e.value)[0]
-        assert line.startswith("fibre_kink:") and word in line
+def test_the_kink_needs_the_cohesive_law():
+    data = {"scenario": "cutting", "fibre_kink": True, "failure_law": "study"}
+    with pytest.raises(ValidationError) as e:
+        config.parse(data)
+    line = config.format_errors(e.value)[0]
+    assert line.startswith("fibre_kink:") and "cohesive" in line
+
+
+def test_each_ply_of_a_laminate_kinks_on_its_own_fibre_lines():
+    """[0/90] under u_x = tan(1.5 psi_c) (y - y0) above the row y0, in both plies: the 0
+    deg ply's fibre lines (along y) are bent there and lose exactly the bonds the single
+    0 deg plate loses; the 90 deg ply's lines (along x) are only moved along themselves,
+    and keep every bond.  A check over the stacked points as one ply would see the
+    plies' coinciding points as one line and sever both or neither."""
+    one = _plate(0.0)
+    u1, _ = _kinked(one, 1.5)
+    one.internal(u1, np.zeros_like(u1))
+    one.internal.sync_intact()
+    cfg = config.parse({"scenario": "tension", "nx": 24, "ny": 24, "width": 6.0, "length": 6.0, "hole_diameter": 0.0,
+                        "layup": "0/90", "fibre_kink": True})
+    lam = job.build(cfg)
+    k = lam.internal.kink
+    assert k.psi_c_ply == pytest.approx([one.internal.kink.psi_c] * 2)
+    m = lam.system.n_points // 2
+    u = np.vstack([u1, u1])
+    lam.internal(u, np.zeros_like(u))
+    lam.internal.sync_intact()
+    s = lam.system
+    b_mid = s.offsets[m]
+    fibre = (s.fail_class == FAIL_FIBRE) | (s.fail_class == FAIL_FIBRE + N_CLASSES)  # ply 1's classes are offset
+    broken = fibre & (s.remaining == 0.0)  # (matrix bonds may break by the law, in both plies alike)
+    assert broken[:b_mid].any()
+    assert np.array_equal(broken[:b_mid], (one.system.fail_class == FAIL_FIBRE) & (one.system.remaining == 0.0))
+    assert not broken[b_mid:].any()
+    assert k.describe()["ply_severed"][1] == 0 and k.describe()["ply_severed"][0] == int(one.internal.kink.severed.sum())
 
 
 def test_the_severed_bundles_travel_with_the_bond_state():

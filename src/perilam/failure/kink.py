@@ -23,7 +23,7 @@ strain and any rigid motion.  Where it exceeds psi_c, every fibre bond of that l
 the segment (k, k+) is broken: the bundle is severed there.  It is a strength criterion: a
 severed bond dissipates the elastic energy it held, not a fibre fracture energy (the
 energy-equivalent bending softening of a bundle dx wide would need a kink of 11 rad at
-n = 100 and 32 rad at n = 300; decision 19).  Opt-in (``fibre_kink = true``) and for single plies.
+n = 100 and 32 rad at n = 300; decision 19).  Opt-in (``fibre_kink = true``); in a laminate every ply's lines are its own.
 """
 from __future__ import annotations
 
@@ -32,12 +32,13 @@ from numba import njit
 
 from ..body import MATERIAL
 from ..errors import ConfigurationError
-from . import FAIL_FIBRE
+from . import FAIL_FIBRE, N_CLASSES
 
 
 @njit(cache=True)
 def kink_hits_kernel(x, u, vertex, up, down, tan_c, severed, hits):
-    """The vertices not yet severed whose kink angle passes psi_c (tan_c = tan psi_c):
+    """The vertices not yet severed whose kink angle passes psi_c (tan_c[t] = tan psi_c
+    of vertex t's ply):
     |cross| > tan_c dot, or the segments at more than 90 deg (dot <= 0); their indices go
     into ``hits``, their count is returned.  One sequential pass without an arctangent
     (cheap beside the bond forces)."""
@@ -51,7 +52,7 @@ def kink_hits_kernel(x, u, vertex, up, down, tan_c, severed, hits):
         bx = x[k, 0] + u[k, 0] - x[b, 0] - u[b, 0]
         by = x[k, 1] + u[k, 1] - x[b, 1] - u[b, 1]
         dot = ax * bx + ay * by
-        if dot <= 0.0 or abs(bx * ay - by * ax) > tan_c * dot:
+        if dot <= 0.0 or abs(bx * ay - by * ax) > tan_c[t] * dot:
             hits[n] = t
             n += 1
     return n
@@ -80,64 +81,98 @@ def _grid_index(x: np.ndarray, dx: float):
     return ij, find
 
 
+def _ply_lines(x, offsets, nbr, fail_class, region, phi, material, dx):
+    """The kink vertices of one ply (points 0 .. len(x) - 1, bonds 0 .. len(nbr) - 1 of
+    its own CSR ``offsets``): (vertex, up, down, sever_ptr, sever, segment_mm, psi_c)."""
+    owner = np.repeat(np.arange(len(x)), np.diff(offsets))
+    f = np.array([np.cos(phi), np.sin(phi)])
+    fibre = fail_class == FAIL_FIBRE
+    ij, find = _grid_index(x, dx)
+    d_ij = ij[nbr] - ij[owner]
+    if not fibre.any():  # an isotropic body, or no fibre bond at this angle
+        raise ConfigurationError("fibre_kink", "the family holds no fibre bond (needs the lamina material)")
+    # the segment: the shortest lattice offset among the fibre bonds, pointing along +f
+    cand = d_ij[fibre]
+    length = np.hypot(cand[:, 0], cand[:, 1])
+    seg = cand[np.argmin(np.where(cand @ f > 0, length, np.inf))]
+    psi_c = float(2.0 * min(material.Xt, material.Xc) / material.E1 * (seg @ seg))
+    # vertices: material points with both neighbours on their fibre line
+    up, down = find(ij + seg), find(ij - seg)
+    ok = (up >= 0) & (down >= 0) & (region == MATERIAL)
+    vertex = np.flatnonzero(ok)
+    # fibre bonds along the line: d = m seg with m != 0; bond a -> b crosses the
+    # segments (a + i seg, a + (i+1) seg), i = 0..m-1 (from the lower end for m < 0)
+    cross = d_ij[:, 0] * seg[1] - d_ij[:, 1] * seg[0]
+    along = fibre & (cross == 0)
+    m = np.where(along, (d_ij @ seg) // int(seg @ seg), 0)
+    bonds = np.flatnonzero(along & (m != 0))
+    start = np.where((m[bonds] > 0)[:, None], ij[owner[bonds]], ij[nbr[bonds]])
+    reps = np.abs(m[bonds])
+    b_rep = np.repeat(bonds, reps)
+    i_rep = np.arange(int(reps.sum())) - np.repeat(np.cumsum(reps) - reps, reps)  # 0 .. |m| - 1 per bond
+    at = find(np.repeat(start, reps, axis=0) + i_rep[:, None] * seg)
+    slot = np.full(len(x), -1, np.int64)
+    slot[vertex] = np.arange(len(vertex))
+    t = slot[np.where(at >= 0, at, 0)]
+    keep = (at >= 0) & (t >= 0)
+    t, b_rep = t[keep], b_rep[keep]
+    order = np.argsort(t, kind="stable")
+    sever_ptr = np.concatenate([[0], np.cumsum(np.bincount(t, minlength=len(vertex)))])
+    return vertex, up[vertex], down[vertex], sever_ptr, b_rep[order], float(np.hypot(*seg) * dx), psi_c
+
+
 class FibreKink:
-    """The kink criterion over the fibre lines of one ply (module docstring).
+    """The kink criterion over the fibre lines of every ply (module docstring).
+
+    A laminate's plies (``n_plies`` blocks of points on one in-plane grid, ply after ply,
+    each with its own bonds, as ``laminate`` stacks them) are taken one at a time, each
+    with its own fibre axis ``phi[p]``: a ply's lines, segment and psi_c are its own, and
+    a bundle is never severed by a bend of another ply (its failure classes are offset by
+    N_CLASSES p, ``model.assemble``).
 
     ``vertex, up, down``  the points k, k+, k- of every kink vertex (int32)
+    ``tan_c``             tan psi_c of each vertex's ply
+    ``ply``               the ply of each vertex
     ``sever_ptr, sever``  CSR: the directed fibre bonds across the segment (k, k+)
-    ``psi_c``             the critical kink angle, rad
+    ``psi_c``             the critical kink angle of each ply, rad (``psi_c_ply``); the
+                          first ply's as ``psi_c`` (a single ply's)
     """
 
-    def __init__(self, system, region: np.ndarray, phi: float, material, dx: float):
+    def __init__(self, system, region: np.ndarray, phi, material, dx: float, n_plies: int = 1):
         x, offsets, nbr = system.x, system.offsets, system.neighbours
-        owner = np.repeat(np.arange(len(x)), np.diff(offsets))
-        f = np.array([np.cos(phi), np.sin(phi)])
-        fibre = system.fail_class == FAIL_FIBRE
-        ij, find = _grid_index(x, dx)
-        d_ij = ij[nbr] - ij[owner]
-        if not fibre.any():  # an isotropic body, or no fibre bond at this angle
-            raise ConfigurationError("fibre_kink", "the family holds no fibre bond (needs the lamina material)")
-        # the segment: the shortest lattice offset among the fibre bonds, pointing along +f
-        cand = d_ij[fibre]
-        length = np.hypot(cand[:, 0], cand[:, 1])
-        seg = cand[np.argmin(np.where(cand @ f > 0, length, np.inf))]
-        self.segment_mm = float(np.hypot(*seg) * dx)
-        self.psi_c = float(2.0 * min(material.Xt, material.Xc) / material.E1 * (seg @ seg))
-        # vertices: material points with both neighbours on their fibre line
-        up, down = find(ij + seg), find(ij - seg)
-        ok = (up >= 0) & (down >= 0) & (region == MATERIAL)
-        vertex = np.flatnonzero(ok)
-        # fibre bonds along the line: d = m seg with m != 0; bond a -> b crosses the
-        # segments (a + i seg, a + (i+1) seg), i = 0..m-1 (from the lower end for m < 0)
-        cross = d_ij[:, 0] * seg[1] - d_ij[:, 1] * seg[0]
-        along = fibre & (cross == 0)
-        m = np.where(along, (d_ij @ seg) // int(seg @ seg), 0)
-        bonds = np.flatnonzero(along & (m != 0))
-        start = np.where((m[bonds] > 0)[:, None], ij[owner[bonds]], ij[nbr[bonds]])
-        reps = np.abs(m[bonds])
-        b_rep = np.repeat(bonds, reps)
-        i_rep = np.arange(int(reps.sum())) - np.repeat(np.cumsum(reps) - reps, reps)  # 0 .. |m| - 1 per bond
-        at = find(np.repeat(start, reps, axis=0) + i_rep[:, None] * seg)
-        slot = np.full(len(x), -1, np.int64)
-        slot[vertex] = np.arange(len(vertex))
-        t = slot[np.where(at >= 0, at, 0)]
-        keep = (at >= 0) & (t >= 0)
-        t, b_rep = t[keep], b_rep[keep]
-        order = np.argsort(t, kind="stable")
-        self.sever = b_rep[order].astype(np.int64)
-        self.sever_ptr = np.concatenate([[0], np.cumsum(np.bincount(t, minlength=len(vertex)))]).astype(np.int64)
-        self.vertex = vertex.astype(np.int32)
-        self.up = up[vertex].astype(np.int32)
-        self.down = down[vertex].astype(np.int32)
-        self.severed = np.zeros(len(vertex), np.uint8)  # vertices whose bundle has been severed
-        self._hits = np.zeros(len(vertex), np.int64)
-        self._tan_c = float(np.tan(self.psi_c))
+        phi = np.broadcast_to(np.atleast_1d(np.asarray(phi, dtype=np.float64)), (n_plies,))
+        m = len(x) // n_plies
+        if m * n_plies != len(x):
+            raise ValueError("fibre kink: the points do not split into equal plies")
+        parts = []
+        for p in range(n_plies):
+            lo, hi = p * m, (p + 1) * m
+            b0, b1 = offsets[lo], offsets[hi]
+            local = nbr[b0:b1].astype(np.int64) - lo
+            if local.size and (local.min() < 0 or local.max() >= m):
+                raise ValueError("fibre kink: a ply's bond leaves its ply")
+            parts.append((lo, b0, _ply_lines(x[lo:hi], offsets[lo:hi + 1] - b0, local, system.fail_class[b0:b1] - N_CLASSES * p,
+                                             region[lo:hi], float(phi[p]), material, dx)))
+        self.vertex = np.concatenate([r[0] + lo for lo, _, r in parts]).astype(np.int32)
+        self.up = np.concatenate([r[1] + lo for lo, _, r in parts]).astype(np.int32)
+        self.down = np.concatenate([r[2] + lo for lo, _, r in parts]).astype(np.int32)
+        self.ply = np.concatenate([np.full(len(r[0]), p, np.int32) for p, (_, _, r) in enumerate(parts)])
+        self.sever = np.concatenate([r[4] + b0 for _, b0, r in parts]).astype(np.int64)
+        counts = np.concatenate([np.diff(r[3]) for _, _, r in parts])
+        self.sever_ptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        self.segment_ply_mm = [r[5] for _, _, r in parts]
+        self.psi_c_ply = [r[6] for _, _, r in parts]
+        self.segment_mm, self.psi_c = self.segment_ply_mm[0], self.psi_c_ply[0]
+        self.tan_c = np.tan(np.asarray(self.psi_c_ply))[self.ply]
+        self.n_plies = n_plies
+        self.severed = np.zeros(len(self.vertex), np.uint8)  # vertices whose bundle has been severed
+        self._hits = np.zeros(len(self.vertex), np.int64)
         self.x = x
 
     def check(self, u: np.ndarray, layout) -> int:
         """Sever the bundles bent past psi_c at displacements u (``layout.sever``); returns
         the number of vertices severed now."""
-        n = kink_hits_kernel(self.x, u, self.vertex, self.up, self.down, self._tan_c, self.severed, self._hits)
+        n = kink_hits_kernel(self.x, u, self.vertex, self.up, self.down, self.tan_c, self.severed, self._hits)
         if n == 0:
             return 0
         hit = self._hits[:n]
@@ -146,5 +181,9 @@ class FibreKink:
         return len(hit)
 
     def describe(self) -> dict:
-        return {"psi_c_rad": self.psi_c, "segment_mm": self.segment_mm, "vertices": int(len(self.vertex)),
-                "severed": int(self.severed.sum())}
+        d = {"psi_c_rad": self.psi_c, "segment_mm": self.segment_mm, "vertices": int(len(self.vertex)),
+             "severed": int(self.severed.sum())}
+        if self.n_plies > 1:  # a laminate: each ply's own (the scalars above are ply 0's)
+            d.update(ply_psi_c_rad=list(self.psi_c_ply), ply_segment_mm=list(self.segment_ply_mm),
+                     ply_severed=np.bincount(self.ply[self.severed > 0], minlength=self.n_plies).tolist())
+        return d
