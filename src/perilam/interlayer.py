@@ -391,8 +391,15 @@ class InterlayerForce(ForceTerm):
         self.b = bonds
         self.laws = laws  # one per interface, None: elastic
         n_if, n_o, n = bonds.n_interfaces, len(bonds.shift), bonds.n_slots
-        self.S = np.zeros((n_if, 2, n))  # slip on the slots
-        self.T = np.zeros((n_if, 2, n))  # traction sums
+        # slip and traction sums on the slots in float32: the slip is a difference of the
+        # plies' float64 displacements taken before it is rounded, so both carry 6e-8 of
+        # their own value (the in-ply kernels' float32 weights carry 1e-7); half the bytes
+        # and twice the SIMD width of float64 in the traction sum, the term's hot loop
+        self.S = np.zeros((n_if, 2, n), np.float32)
+        self.T = np.zeros((n_if, 2, n), np.float32)
+        self._half_area = bonds.half_area.astype(np.float32)
+        self._offset_area = bonds.offset_area.astype(np.float32)
+        self._slot_area = bonds.slot_area.astype(np.float32)
         self.R = np.repeat(bonds.exists[None].astype(np.float32), n_if, axis=0)  # (n_if, n_o, n): 1 - D, 0 where no bond
         self.G = np.zeros((n_if, n_o, n)) if laws is not None else None  # slip of every bond
         n_hist = len(laws[0].history) if laws else 0
@@ -403,13 +410,13 @@ class InterlayerForce(ForceTerm):
         b = self.b
         scatter_slip(state.u, b.m, b.slot, b.n_interfaces, self.S)
         if self.laws is None:
-            slot_traction_intact(self.S, b.half_shift, b.half_area, b.offset_area[0], b.slot_area, self.T)
+            slot_traction_intact(self.S, b.half_shift, self._half_area, self._offset_area[0], self._slot_area, self.T)
         else:
             slot_slip(self.S, b.shift, b.exists, self.G)
             fc = b.plane_class.ravel()
             for i, law in enumerate(self.laws):
                 self.broken += law.update(self.G[i].ravel(), fc, self.H[i], self.R[i].ravel())
-            slot_traction(self.S, b.shift, b.offset_area, self.R, self.T)
+            slot_traction(self.S, b.shift, self._offset_area, self.R, self.T)
         gather_traction(self.T, b.m, b.slot, b.c, b.ply_thickness, b.n_interfaces, force)
 
     def stiffness_bound(self) -> np.ndarray:
@@ -455,7 +462,7 @@ class InterlayerForce(ForceTerm):
         b = self.b
         S, T = np.zeros_like(self.S), np.zeros_like(self.T)
         scatter_slip(u, b.m, b.slot, b.n_interfaces, S)
-        slot_traction(S, b.shift, b.offset_area, self.R, T)
+        slot_traction(S, b.shift, self._offset_area, self.R, T)
         return np.stack([0.5 * b.c[i] * T[i][:, b.slot].T for i in range(b.n_interfaces)])
 
     def state(self) -> dict:

@@ -144,7 +144,10 @@ def test_slot_kernels_agree_with_the_csr_reference(failing):
     term.add(0, type("S", (), {"u": u})(), out)
     ref = np.zeros_like(u)
     interlayer_force_kernel(u, b.m, b.offsets, b.neighbours, b.area, term.remaining(), b.c, b.ply_thickness, b.n_interfaces, ref)
-    np.testing.assert_allclose(out - 1.0, ref, rtol=1e-9, atol=1e-12 * np.abs(ref).max())
+    # the slot kernels hold the slip and the traction sums in float32 (InterlayerForce),
+    # the reference in float64: they agree to float32 rounding of a sum of ~30 terms
+    # (each 6e-8 of the largest), 1e-6 of the largest force; an index error is O(1)
+    np.testing.assert_allclose(out - 1.0, ref, rtol=1e-6, atol=1e-6 * np.abs(ref).max())
 
 
 def test_snapshots_carry_the_delamination():
