@@ -340,6 +340,9 @@ class CuttingConfig(_Common):
     contact_factor: float = Field(0.1, gt=0, le=100, description="c_sh / c")
     contact_radius_factor: float = Field(1.0, gt=0, le=10, description="r_sh / dx", **_flag("contact-radius"))
     friction: float = Field(0.0, ge=0, le=2, description="Coulomb friction coefficient")
+    self_contact: bool = Field(
+        False, description="short-range forces between the workpiece's own points (Silling & Askari 2005), so broken "
+        "material cannot pass through itself (docs/model.md \"Workpiece self-contact\")")
     steady_from: float = Field(0.5, ge=0, lt=1, description="steady window: fraction of travel after which means are taken")
     damage_threshold: float = Field(0.3, gt=0, lt=1, description="damage index above which a point counts as damaged")
     steps: int | None = Field(

@@ -23,7 +23,7 @@ LAYERS = [
     ["model"],
     ["layouts"],
     ["contact", "forces"],
-    ["interlayer"],
+    ["interlayer", "self_contact"],
     ["solvers"],
     ["increments"],
     ["output"],

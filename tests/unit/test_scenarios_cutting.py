@@ -59,3 +59,22 @@ def test_a_short_cut_pushes_the_tool_back_and_keeps_points_out_of_it():
     h = sim.history.data
     assert np.nanmax(h["cutting_force_N"]) > 0  # the workpiece resists the tool's motion
     assert sim.loading.points_inside_tool(sim.state.u) == 0
+
+
+def test_self_contact_is_a_force_term_of_the_cut_and_in_its_density():
+    """--self-contact adds the short-range forces between the workpiece's own points as a
+    term of the step loop, over the workpiece's points (each ply on its own), and the ADR
+    density carries its stiffness bound (else the explicit pseudo-dynamics could go
+    unstable once chip points press on each other)."""
+    from perilam.self_contact import SelfContact
+
+    plain = build_cutting(small_case(failure_law="cohesive"))
+    sim = build_cutting(small_case(failure_law="cohesive", self_contact=True))
+    terms = [t for t in sim.terms if isinstance(t, SelfContact)]
+    assert len(terms) == 1 and not any(isinstance(t, SelfContact) for t in plain.terms)
+    term = terms[0]
+    assert np.array_equal(term.x, sim.body.x) and term.c_sh == sim.loading.tool.c_sh
+    # lambda >= 1/4 sum |K| (laminate.fictitious_density): a quarter of the bound on top
+    np.testing.assert_allclose(sim.lam - plain.lam, 0.25 * term.stiffness_bound(), rtol=1e-9)
+    lam2 = build_cutting(small_case(failure_law="cohesive", self_contact=True, layup="0/90"))
+    assert [t for t in lam2.terms if isinstance(t, SelfContact)][0].n_plies == 2

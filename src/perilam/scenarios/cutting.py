@@ -32,6 +32,7 @@ from ..laminate import fictitious_density
 from ..layouts import InternalForce
 from ..failure import make_law
 from ..failure.kink import FibreKink
+from ..self_contact import SelfContact
 from ..output import point_fields, vtu_point_data
 from ..simulation import Loading, Simulation
 from ..stats import window_stats
@@ -250,6 +251,7 @@ class CuttingLoading(Loading):
             "tool_points": int(len(self.tool.local)),
             "contact_c_sh_N_per_mm6": float(self.tool.c_sh),
             "contact_r_sh_mm": float(self.tool.r_sh),
+            **({"self_contact": t.describe() for t in sim.terms if t.name == "self_contact"}),
             **self.laminate_summary(sim, hist, win, fields, travel),
         }
 
@@ -277,6 +279,10 @@ def build_cutting(cfg: CuttingConfig) -> Simulation:
     kink = FibreKink(model.system, model.body.region, model.phi, mat, model.body.dx, model.body.n_plies) if cfg.fibre_kink and cfg.failure else None
     internal = InternalForce(model.system, failure=cfg.failure, layout=cfg.kernel_layout, law=law, kink=kink)
     extra = tool.stiffness_bound()
+    self_contact = None
+    if cfg.self_contact:
+        self_contact = SelfContact(model.body.x, dx, tool.c_sh, model.system.point_volume, model.body.n_plies)
+        extra = extra + self_contact.stiffness_bound()
     if interlayer is not None:
         extra = extra + interlayer.stiffness_bound()
     lam = fictitious_density(model.system, extra=extra)
@@ -286,7 +292,7 @@ def build_cutting(cfg: CuttingConfig) -> Simulation:
     solver = AdaptiveDynamicRelaxation(cfg.steps, rayleigh) if cfg.solver == "adr" else VelocityVerlet(cfg.steps, mat.density)
     contact = ContactForce(tool, model.body.x, model.body.region == MATERIAL)
     loading = CuttingLoading(cfg, model.body, tool, contact, interlayer)
-    terms = [BondForce(internal), contact] + ([interlayer] if interlayer is not None else [])
+    terms = [BondForce(internal), contact] + ([interlayer] if interlayer is not None else []) + ([self_contact] if self_contact is not None else [])
     return Simulation(
         model.body, model.family, model.system, internal, terms, loading, solver, lam, model.phi, cfg,
         runaway_limit=10.0 * max(cfg.width, cfg.height), interlayer=interlayer,
