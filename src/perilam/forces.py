@@ -3,12 +3,13 @@
 Each term adds its force density (N/mm^3) into ``force`` for the state of step n (the
 first term of the loop writes it, ``write``, which saves a zeroing pass):
 
-    BondForce     the in-ply bonds of the OSB laminate model (``layouts.InternalForce``)
-    ContactForce  the short-range contact of a rigid tool (``contact.ToolContact``)
+    BondForce        the in-ply bonds of the OSB laminate model (``layouts.InternalForce``)
+    ContactForce     the short-range contact of a rigid tool (``contact.ToolContact``)
+    InterlayerForce  the shear bonds between the plies of a laminate (``interlayer``)
+    SelfContact      short-range forces between the workpiece's own points (``self_contact``)
 
 and says how large the external load it applied was (``load_norm``, the 2-norm of its
 force density; 0 for internal forces), which the solver's residual is measured against.
-    InterlayerForce the shear bonds between the plies of a laminate (``interlayer``)
 """
 from __future__ import annotations
 
