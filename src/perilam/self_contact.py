@@ -10,7 +10,7 @@ j of the same ply whose deformed distance |y_jk| is below
 
 repel each other with the force density of the tool's short-range contact (``contact``),
 
-    f_k = -(y_jk / |y_jk|) c_sh (1 - |y_jk| / d_kj) V_j,   f_j = -f_k V_k / V_j,
+    f_k = -(y_jk / |y_jk|) c_sh (1 - |y_jk| / d_kj) V_j,   f_j = -f_k   (V_k = V_j in a ply),
 
 c_sh the tool's contact constant (``contact_factor`` c).  The distance d_kj keeps an
 intact lattice free of these forces: neighbours at dx repel only once compressed by 10 %,
@@ -19,8 +19,9 @@ or not (as in Silling & Askari), and only within a ply: the plies of a laminate 
 their in-plane positions.
 
 The pairs are searched (``scipy.spatial.cKDTree``) within 1.35 dx plus a skin of dx / 2
-on the deformed positions, and searched again once a point has moved by more than a
-quarter of the skin since: no pair can then come within reach unseen.  The candidate
+on the deformed positions, and searched again once a point has moved by more than half
+the skin since: a pair left out was farther apart than reach + skin, and two points that
+each moved less than skin / 2 are still farther apart than reach.  The candidate
 pairs are kept sorted, and a pair out of reach adds exactly 0, so the forces do not depend
 on when the list was rebuilt (a restarted run gives the same bits).  The forces are equal
 and opposite: they change neither the tool's force nor the fixture's reaction.
@@ -41,9 +42,9 @@ NODE_RADII = 1.35
 
 @njit(cache=True)
 def self_contact_kernel(x, u, first, second, reach, c_sh, vol, force):
-    # vol: (N,) point volumes (the two points of a pair are of one ply: V_j = V_k)
     """Add the short-range force densities of the candidate pairs (first[p], second[p])
-    into ``force`` (module docstring); returns the number of pairs in contact.  One
+    into ``force`` (module docstring); returns the number of pairs in contact.  ``vol``:
+    (N,) point volumes (the two points of a pair are of one ply, V_j = V_k).  One
     sequential pass in pair order (the bits do not depend on the thread count)."""
     n = 0
     for p in range(len(first)):
@@ -111,7 +112,7 @@ class SelfContact(ForceTerm):
 
     def add(self, n, state, force):
         u = state.u
-        if self.u_built is None or self.u_built.shape != u.shape or _moved_beyond(u, self.u_built, 0.25 * self.skin):
+        if self.u_built is None or self.u_built.shape != u.shape or _moved_beyond(u, self.u_built, 0.5 * self.skin):
             self._search(u)
         self.in_contact = self_contact_kernel(self.x, u, self.first, self.second, self.reach, self.c_sh, self.vol, force)
 

@@ -76,11 +76,11 @@ def test_a_crushed_cloud_is_pushed_apart_with_no_net_force():
 
 def test_the_forces_do_not_depend_on_when_the_pairs_were_searched():
     """Searched at u0 and used at u (a move within the skin), or searched at u: the same
-    bits; a move past a quarter of the skin searches again."""
+    bits, up to moves near half the skin; a move past half the skin searches again."""
     rng = np.random.default_rng(5)
     x = _lattice(10)
     u0 = 0.3 * DX * rng.uniform(-1, 1, x.shape)
-    u = u0 + 0.05 * DX * rng.uniform(-1, 1, x.shape)  # at most 0.071 dx: within a quarter skin (0.125 dx)
+    u = u0 + 0.17 * DX * rng.uniform(-1, 1, x.shape)  # at most 0.24 dx: within half the skin (0.25 dx)
     a = SelfContact(x, DX, C_SH, VOL)
     _force(a, u0)
     fa = _force(a, u)
@@ -90,7 +90,7 @@ def test_the_forces_do_not_depend_on_when_the_pairs_were_searched():
     assert np.array_equal(fa, fb)
     searches = a.rebuilds
     far = u.copy()
-    far[0] += 0.2 * DX  # 0.2 dx > skin / 4 = 0.125 dx
+    far[0] += 0.3 * DX  # 0.3 dx > skin / 2 = 0.25 dx
     _force(a, far)
     assert a.rebuilds == searches + 1
 
