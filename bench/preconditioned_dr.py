@@ -2,7 +2,8 @@
 relaxed cutting increment take if the slowest mode were not slow?
 
     NUMBA_CACHE_DIR=.numba_cache .venv/bin/python bench/preconditioned_dr.py \
-        [--n 40] [--angle 90] [--eps 1e-3] [--increments 0] [--band 3]
+        [--n 40] [--angle 90] [--eps 1e-3] [--increments 0] [--band 3] \
+        [--deformed] [--refactor 0] [--majorant] [--precond lu|amg] [--compare]
 
 An experiment, not a perilam solver. The default cut is run with the ADR's diagonal
 density Lambda replaced by the matrix
@@ -14,7 +15,11 @@ on the free dofs, refactored (scipy splu) at the first step of every tool increm
 K_s(D) the secant stiffness with the bonds' damage at that moment
 (`perilam.stiffness.secant_stiffness`), k_c the contact's per-point stiffness bound
 (the figure the ADR's density adds for the tool), eps Lambda what keeps detached points
-regular; ``--deformed`` turns the bond directions of K_s to the deformed bonds'. The update is the ADR's with M in place of Lambda (solvers/adr.py):
+regular; ``--deformed`` turns the bond directions of K_s to the deformed bonds'.
+``--majorant`` puts `perilam.stiffness.bond_majorant` in place of K_s: a matrix above it
+that couples only points one bond apart (3-4 x fewer entries). ``--precond amg`` applies
+M^-1 as one smoothed-aggregation V-cycle (pyamg, ``pip install -e '.[bench]'``) in place
+of the sparse LU. The update is the ADR's with M in place of Lambda (solvers/adr.py):
 
     v^{n+1/2} = ((2 - c) v^{n-1/2} + 2 M^-1 F^n) / (2 + c),   U^{n+1} = U^n + v^{n+1/2},
     c = 2 sqrt( -(F^n - F^{n-1}) . v / (v . M v) )   (0 where the radicand is <= 0).
@@ -25,8 +30,9 @@ and the dt = 1 update stays stable. The smooth modes that take the ADR 1 / omega
 steps per e-fold have eigenvalues near 1 under this M.
 
 Printed: steps, increments that met both tests, F_c with its ci95, damage depth,
-imbalance, the steps of every increment, the factorisations and their time, and the
-wall time. ``--increments K`` stops after K increments (0: the whole cut); ``--compare``
+imbalance, the steps of every increment, the factorisations (or AMG set-ups) and their
+time, the assembly time, the mean time of one application of M^-1 (apply_ms), the levels
+(unknowns, entries), the wall time and the ms per step. ``--increments K`` stops after K increments (0: the whole cut); ``--compare``
 runs the default ADR on the same config first. Last stdout line: JSON.
 """
 from __future__ import annotations
@@ -46,35 +52,59 @@ from _common import emit, log, machine  # noqa: E402
 
 from perilam import config, job  # noqa: E402
 from perilam.solvers.adr import AdaptiveDynamicRelaxation  # noqa: E402
-from perilam.stiffness import secant_stiffness  # noqa: E402
+from perilam.stiffness import bond_majorant, secant_stiffness  # noqa: E402
 
 
 class PreconditionedDR(AdaptiveDynamicRelaxation):
     """The ADR's update with the matrix M of the module doc in place of Lambda."""
 
-    def __init__(self, sim, eps: float, band_dx: float, deformed: bool = False, refactor: int = 0):
+    def __init__(self, sim, eps: float, band_dx: float, deformed: bool = False, refactor: int = 0, precond: str = "lu", majorant: bool = False):
         super().__init__(sim.solver.steps, "velocity")
-        self.refactor = int(refactor)
+        self.refactor, self.precond = int(refactor), precond
+        self.stiffness = bond_majorant if majorant else secant_stiffness
         self.sim, self.eps, self.band, self.deformed = sim, float(eps), float(band_dx) * sim.body.dx, bool(deformed)
         self.fidx = np.flatnonzero(sim.loading.free.ravel())
         self.tool = [t for t in sim.terms if t.name == "contact"][0].tool
         self.kc = self.tool.stiffness_bound()
         self.lam_free = np.repeat(sim.lam, 2)[self.fidx]
-        self.factorisations, self.factor_s = 0, 0.0
+        self.factorisations, self.factor_s, self.assemble_s, self.apply_s, self.applies = 0, 0.0, 0.0, 0.0, 0
 
     def _factor(self, state) -> None:
         sim, fidx = self.sim, self.fidx
+        t0 = time.perf_counter()
         sim.internal.sync_intact()
-        K = secant_stiffness(sim.system, state.u if self.deformed else None)[fidx][:, fidx]
+        K = self.stiffness(sim.system, state.u if self.deformed else None)[fidx][:, fidx]
         near = np.zeros(len(sim.body.x), bool)
         for hit in cKDTree(sim.body.x + state.u).query_ball_point(self.tool.world_points(), self.band):
             near[hit] = True
         diag = np.repeat(near * self.kc, 2)[fidx] + self.eps * self.lam_free
-        self.M = (K + sp.diags(diag)).tocsc()
+        self.assemble_s += time.perf_counter() - t0
         t0 = time.perf_counter()
-        self.lu = splu(self.M)
+        if self.precond == "amg":
+            # one smoothed-aggregation V-cycle as M^-1, near-nullspace the rigid motions of the free dofs
+            import pyamg
+
+            self.M = (K + sp.diags(diag)).tocsr()
+            xy = sim.body.x
+            B = np.zeros((2 * len(xy), 3))
+            B[0::2, 0], B[1::2, 1] = 1.0, 1.0
+            B[0::2, 2], B[1::2, 2] = -xy[:, 1], xy[:, 0]
+            ml = pyamg.smoothed_aggregation_solver(self.M, B=B[fidx], symmetry="symmetric", max_coarse=500, coarse_solver="splu")
+            self.M_inv = ml.aspreconditioner(cycle="V")
+            self.levels = [(lvl.A.shape[0], lvl.A.nnz) for lvl in ml.levels]
+        else:
+            self.M = (K + sp.diags(diag)).tocsc()
+            self.M_inv = splu(self.M).solve
+            self.levels = [(self.M.shape[0], self.M.nnz)]
         self.factor_s += time.perf_counter() - t0
         self.factorisations += 1
+
+    def solve(self, F: np.ndarray) -> np.ndarray:
+        t0 = time.perf_counter()
+        a = self.M_inv(F)
+        self.apply_s += time.perf_counter() - t0
+        self.applies += 1
+        return a
 
     def step(self, state, free) -> None:
         sub = self.sim.loading.inc.sub
@@ -84,11 +114,11 @@ class PreconditionedDR(AdaptiveDynamicRelaxation):
         F = state.force.ravel()[fidx]
         v = state.v.ravel()[fidx]
         if state.step == 0:
-            c, vn = 0.0, self.lu.solve(F) / 2.0
+            c, vn = 0.0, self.solve(F) / 2.0
         else:
             num, den = -(F - self.f_prev) @ v, v @ (self.M @ v)
             c = min(2.0 * np.sqrt(num / den), 1.999) if (num > 0 and den > 0) else 0.0
-            vn = ((2.0 - c) * v + 2.0 * self.lu.solve(F)) / (2.0 + c)
+            vn = ((2.0 - c) * v + 2.0 * self.solve(F)) / (2.0 + c)
         self.f_prev = F.copy()
         state.v.ravel()[fidx] = vn
         state.u.ravel()[fidx] += vn
@@ -97,11 +127,12 @@ class PreconditionedDR(AdaptiveDynamicRelaxation):
         self.last_damping = c
 
 
-def cut(cfg, increments: int, eps: float | None = None, band: float = 3.0, deformed: bool = False, refactor: int = 0) -> dict:
+def cut(cfg, increments: int, eps: float | None = None, band: float = 3.0, deformed: bool = False, refactor: int = 0, precond: str = "lu",
+        majorant: bool = False) -> dict:
     """One cut (the default ADR where ``eps`` is None), its figures."""
     sim = job.build(cfg)
     if eps is not None:
-        sim.solver = PreconditionedDR(sim, eps, band, deformed, refactor)
+        sim.solver = PreconditionedDR(sim, eps, band, deformed, refactor, precond, majorant)
         sim.solver.prepare(sim.lam, sim.state)
     t0 = time.perf_counter()
     sim.run(progress=False, stop=(lambda: sim.loading.inc.k >= increments) if increments else None)
@@ -113,7 +144,10 @@ def cut(cfg, increments: int, eps: float | None = None, band: float = 3.0, defor
     out = {k: res.summary.get(k) for k in keys}
     out.update(wall_s=round(wall, 1), increment_steps=[int(p) for p in per])
     if eps is not None:
-        out.update(factorisations=sim.solver.factorisations, factor_s=round(sim.solver.factor_s, 1))
+        pdr = sim.solver
+        out.update(factorisations=pdr.factorisations, factor_s=round(pdr.factor_s, 1), assemble_s=round(pdr.assemble_s, 1),
+                   apply_ms=round(1e3 * pdr.apply_s / max(pdr.applies, 1), 2), levels=pdr.levels)
+    out["ms_per_step"] = round(1e3 * wall / max(out["steps"], 1), 2)
     return out
 
 
@@ -127,15 +161,17 @@ def main(argv=None) -> dict:
     ap.add_argument("--compare", action="store_true", help="run the default ADR on the same config first")
     ap.add_argument("--refactor", type=int, default=0, help="also refactor M every this many steps of an increment (0: once per increment)")
     ap.add_argument("--deformed", action="store_true", help="bond directions of M from the deformed bonds (secant_stiffness(u))")
+    ap.add_argument("--precond", choices=("lu", "amg"), default="lu", help="M^-1 by a sparse LU (splu) or one smoothed-aggregation V-cycle (pyamg)")
+    ap.add_argument("--majorant", action="store_true", help="M from perilam.stiffness.bond_majorant (one-bond coupling) instead of the secant stiffness")
     a = ap.parse_args(argv)
     cfg = config.CuttingConfig(n=a.n, fiber_angle_deg=a.angle)
     runs = {}
     if a.compare:
         runs["adr"] = cut(cfg, a.increments)
-    runs["preconditioned"] = cut(cfg, a.increments, a.eps, a.band, a.deformed, a.refactor)
+    runs["preconditioned"] = cut(cfg, a.increments, a.eps, a.band, a.deformed, a.refactor, a.precond, a.majorant)
     for name, r in runs.items():
         log(f"{name}: " + ", ".join(f"{k} {v}" for k, v in r.items()))
-    out = {"bench": "preconditioned_dr", "n": a.n, "angle_deg": a.angle, "eps": a.eps, "band_dx": a.band, "deformed": a.deformed, "refactor": a.refactor, **runs, **machine()}
+    out = {"bench": "preconditioned_dr", "n": a.n, "angle_deg": a.angle, "eps": a.eps, "band_dx": a.band, "deformed": a.deformed, "refactor": a.refactor, "precond": a.precond, "majorant": a.majorant, **runs, **machine()}
     emit(out)
     return out
 

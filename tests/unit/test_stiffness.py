@@ -5,10 +5,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 from perilam.config import CuttingConfig
 from perilam.scenarios.cutting import build_cutting
-from perilam.stiffness import secant_stiffness
+from perilam.stiffness import bond_majorant, bond_operators, secant_stiffness
 
 
 def small_cut(**kw):
@@ -84,3 +85,26 @@ def test_deformed_directions_give_the_stiffness_of_a_rigidly_turned_body():
     misfit = np.linalg.norm(turned @ du.ravel() + df.ravel()) / np.linalg.norm(df)
     assert misfit < 1e-4, misfit
     assert np.linalg.norm(secant_stiffness(sim.system) @ du.ravel() + df.ravel()) > 0.1 * np.linalg.norm(df)
+
+
+@pytest.mark.parametrize("material", [None, dict(kind="isotropic", E=70000.0, nu=0.45)], ids=["lamina-A<0", "isotropic-A>0"])
+@pytest.mark.parametrize("angle", [0.0, 90.0])
+def test_bond_majorant_lies_above_the_secant_stiffness_and_is_sparser(angle, material):
+    """M of ``bond_majorant`` must leave M - K positive semi-definite for a damaged cut in a
+    deformed state (what a preconditioned relaxation relies on for a stable dt = 1 step),
+    with fewer entries than K: for the lamina (A < 0, M the bond term) and for an
+    isotropic body with nu = 0.45 (A > 0, M with the dilatation's Gershgorin diagonal).
+    The bound is 1e-12 of K's largest entry: a dense symmetric eigensolve is exact to
+    ~1e-15 of it."""
+    sim = small_cut(fiber_angle_deg=angle, steps=300, cut_length=0.3, **({"material": material} if material else {}))
+    sim.run(progress=False)
+    sim.internal.sync_intact()
+    assert np.any(sim.system.remaining * sim.system.intact < 1)
+    u = sim.state.u
+    K, M = secant_stiffness(sim.system, u), bond_majorant(sim.system, u)
+    scale = abs(K).max()
+    assert np.linalg.eigvalsh((M - K).toarray())[0] >= -1e-12 * scale
+    assert M.nnz < 0.5 * K.nnz, (M.nnz, K.nnz)
+    if material:  # not trivially so: where A > 0 the bond term alone lies below K
+        o = bond_operators(sim.system, u)
+        assert np.linalg.eigvalsh((-(o.E @ sp.diags(o.kb) @ o.S) - K).toarray())[0] < -1e-3 * scale
