@@ -38,8 +38,13 @@ runs the default ADR on the same config first. Last stdout line: JSON.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
+
+# One BLAS thread, as the kernels run on one: the vector products here are 1e4-1e5 long,
+# and OpenBLAS's own threads on a shared 2-core machine cost ~8 ms a call (against 0.03).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +58,23 @@ from _common import emit, log, machine  # noqa: E402
 from perilam import config, job  # noqa: E402
 from perilam.solvers.adr import AdaptiveDynamicRelaxation  # noqa: E402
 from perilam.stiffness import bond_majorant, secant_stiffness  # noqa: E402
+
+
+def near_tool(sim, tool, u: np.ndarray, radius: float) -> np.ndarray:
+    """Points (bool, n_points) of the deformed body within ``radius`` mm of a tool point."""
+    near = np.zeros(len(sim.body.x), bool)
+    for hit in cKDTree(sim.body.x + u).query_ball_point(tool.world_points(), radius):
+        near[hit] = True
+    return near
+
+
+def rigid_modes(x: np.ndarray) -> np.ndarray:
+    """(2N, 3): the two translations and the rotation of points x, the near-nullspace of
+    an elastic body for smoothed aggregation."""
+    B = np.zeros((2 * len(x), 3))
+    B[0::2, 0], B[1::2, 1] = 1.0, 1.0
+    B[0::2, 2], B[1::2, 2] = -x[:, 1], x[:, 0]
+    return B
 
 
 class PreconditionedDR(AdaptiveDynamicRelaxation):
@@ -74,9 +96,7 @@ class PreconditionedDR(AdaptiveDynamicRelaxation):
         t0 = time.perf_counter()
         sim.internal.sync_intact()
         K = self.stiffness(sim.system, state.u if self.deformed else None)[fidx][:, fidx]
-        near = np.zeros(len(sim.body.x), bool)
-        for hit in cKDTree(sim.body.x + state.u).query_ball_point(self.tool.world_points(), self.band):
-            near[hit] = True
+        near = near_tool(sim, self.tool, state.u, self.band)
         diag = np.repeat(near * self.kc, 2)[fidx] + self.eps * self.lam_free
         self.assemble_s += time.perf_counter() - t0
         t0 = time.perf_counter()
@@ -85,10 +105,7 @@ class PreconditionedDR(AdaptiveDynamicRelaxation):
             import pyamg
 
             self.M = (K + sp.diags(diag)).tocsr()
-            xy = sim.body.x
-            B = np.zeros((2 * len(xy), 3))
-            B[0::2, 0], B[1::2, 1] = 1.0, 1.0
-            B[0::2, 2], B[1::2, 2] = -xy[:, 1], xy[:, 0]
+            B = rigid_modes(sim.body.x)
             ml = pyamg.smoothed_aggregation_solver(self.M, B=B[fidx], symmetry="symmetric", max_coarse=500, coarse_solver="splu")
             self.M_inv = ml.aspreconditioner(cycle="V")
             self.levels = [(lvl.A.shape[0], lvl.A.nnz) for lvl in ml.levels]
@@ -127,11 +144,144 @@ class PreconditionedDR(AdaptiveDynamicRelaxation):
         self.last_damping = c
 
 
+class TwoLevelADR(AdaptiveDynamicRelaxation):
+    """The default ADR (Lambda, its damping, its steps) with a Galerkin coarse correction
+    every ``every`` steps (``--two-level EVERY``):
+
+        v_c = P (P^T Lambda P)^-1 P^T Lambda v,   U^{n+1} = U^n + (v - v_c) + P (P^T M P)^-1 P^T F^n,
+        v <- v - v_c,
+
+    M = bond_majorant(u) + the tool band's contact bound + eps Lambda (as above, on the
+    free dofs), P the smoothed-aggregation prolongator of the first M (pyamg, two levels),
+    P^T M P re-formed and factorised at the first step of each increment and every
+    ``--refactor`` steps. The coarse part of the ADR's move is replaced by the step to
+    the equilibrium of F^n within the coarse space, with the current damage and contact,
+    and that part leaves the velocity; the ADR relaxes the rest. With ``--exclude R``
+    (R >= 0) the rows of P at the points within R dx of the tool or with any bond damage
+    are zeroed (empty columns dropped): the coarse space moves the far field only."""
+
+    def __init__(self, sim, every: int, eps: float, band_dx: float, refactor: int = 0, exclude_dx: float = -1.0):
+        super().__init__(sim.solver.steps, "velocity")
+        self.sim, self.every, self.eps, self.band, self.refactor = sim, int(every), float(eps), float(band_dx) * sim.body.dx, int(refactor)
+        self.exclude = float(exclude_dx) * sim.body.dx
+        self.fidx = np.flatnonzero(sim.loading.free.ravel())
+        self.tool = [t for t in sim.terms if t.name == "contact"][0].tool
+        self.kc = self.tool.stiffness_bound()
+        self.lam_free = np.repeat(sim.lam, 2)[self.fidx]
+        self.P = None
+        self.factorisations, self.factor_s, self.assemble_s, self.apply_s, self.applies = 0, 0.0, 0.0, 0.0, 0
+
+    def _form(self, state) -> None:
+        sim, fidx = self.sim, self.fidx
+        t0 = time.perf_counter()
+        sim.internal.sync_intact()
+        near = near_tool(sim, self.tool, state.u, self.band)
+        diag = np.repeat(near * self.kc, 2)[fidx] + self.eps * self.lam_free
+        self.M = (bond_majorant(sim.system, state.u)[fidx][:, fidx] + sp.diags(diag)).tocsr()
+        self.assemble_s += time.perf_counter() - t0
+        t0 = time.perf_counter()
+        if self.P is None:
+            import pyamg
+
+            B = rigid_modes(sim.body.x)
+            ml = pyamg.smoothed_aggregation_solver(self.M, B=B[fidx], symmetry="symmetric", max_levels=2, max_coarse=10, coarse_solver="splu")
+            self.P0 = ml.levels[0].P.tocsr()
+            self.levels = [(self.M.shape[0], self.M.nnz), (self.P0.shape[1], None)]
+        self.P = self.P0
+        if self.exclude >= 0:
+            # the far field only: no coarse motion of the points near the tool or with a damaged bond
+            hurt = (sim.internal.damage() > 0) | near_tool(sim, self.tool, state.u, self.exclude)
+            self.near = np.flatnonzero(np.repeat(hurt, 2)[fidx])  # free-dof positions of the near field
+            keep = ~np.repeat(hurt, 2)[fidx]
+            P = sp.diags(keep.astype(float)) @ self.P0
+            self.P = P[:, np.flatnonzero(abs(P).sum(axis=0).A1 > 0)].tocsr()
+        self.PT = self.P.T.tocsr()
+        self.coarse = splu((self.PT @ self.M @ self.P).tocsc())
+        self.mass = splu((self.PT @ sp.diags(self.lam_free) @ self.P).tocsc())
+        self.levels[1] = (self.P.shape[1], self.coarse.nnz)
+        self.factor_s += time.perf_counter() - t0
+        self.factorisations += 1
+
+    def step(self, state, free) -> None:
+        sub = self.sim.loading.inc.sub
+        if state.step == 0 or sub == 0 or (self.refactor and sub % self.refactor == 0):
+            self._form(state)
+        fidx = self.fidx
+        u0 = state.u.ravel()[fidx].copy()
+        self.relax(state, free)  # U^{n+1} = U^n + v, state.force still F^n
+        if (state.step + 1) % self.every:
+            return
+        t0 = time.perf_counter()
+        v = state.v.ravel()[fidx]
+        # the coarse part of the move (Lambda-orthogonal) and the coarse equilibrium of F^n at U^n
+        vc = self.P @ self.mass.solve(self.PT @ (self.lam_free * v))
+        du = self.P @ self.coarse.solve(self.PT @ state.force.ravel()[fidx])
+        state.v.ravel()[fidx] = v - vc
+        state.u.ravel()[fidx] = u0 + (v - vc) + du
+        self.apply_s += time.perf_counter() - t0
+        self.applies += 1
+
+    def relax(self, state, free) -> None:
+        AdaptiveDynamicRelaxation.step(self, state, free)
+
+
+class HybridDR(TwoLevelADR):
+    """``TwoLevelADR`` (with ``--exclude R``) whose relaxation step preconditions the near
+    field (the points within R dx of the tool or with a damaged bond) by its block of M,
+    bounded for the coupling to the rest by the absolute row sums of that block (Gershgorin):
+
+        M_h = [ M_nn + diag(|M_nf| 1) + k_c      0     ]
+              [        0                    Lambda_ff ]
+
+    (k_c, the contact bound, at every near point: a chip piece may meet the tool within
+    the increment), factorised (splu) with the coarse space; the ADR update with M_h in
+    place of Lambda (``PreconditionedDR``'s, one damping c for both)."""
+
+    def _form(self, state) -> None:
+        super()._form(state)
+        t0 = time.perf_counter()
+        nd = self.near
+        far = np.setdiff1d(np.arange(len(self.fidx)), nd)
+        Mn = self.M[nd][:, nd]
+        # every near point may meet the tool within the increment (a chip piece does), so each
+        # carries the contact bound, not only those in the band when M was formed
+        self.Mn = (Mn + sp.diags(abs(self.M[nd][:, far]) @ np.ones(len(far)) + self.kc)).tocsc()
+        self.near_lu = splu(self.Mn)
+        self.factor_s += time.perf_counter() - t0
+        self.levels = self.levels[:2] + [(len(nd), self.Mn.nnz)]
+
+    def relax(self, state, free) -> None:
+        fidx, nd = self.fidx, self.near
+        F = state.force.ravel()[fidx]
+        v = state.v.ravel()[fidx]
+        a = F / self.lam_free
+        if len(nd):
+            a[nd] = self.near_lu.solve(F[nd])
+        if state.step == 0:
+            c, vn = 0.0, a / 2.0
+        else:
+            mv = self.lam_free * v
+            if len(nd):
+                mv[nd] = self.Mn @ v[nd]
+            num, den = -(F - self.f_prev) @ v, v @ mv
+            c = min(2.0 * np.sqrt(num / den), 1.999) if (num > 0 and den > 0) else 0.0
+            vn = ((2.0 - c) * v + 2.0 * a) / (2.0 + c)
+        self.f_prev = F.copy()
+        state.v.ravel()[fidx] = vn
+        state.u.ravel()[fidx] += vn
+        rfix = float(np.sum(state.force[~free] ** 2))
+        self.residual = float(np.sqrt(F @ F) / max(np.sqrt(rfix) + self.extra_norm, 1e-300))
+        self.last_damping = c
+
+
 def cut(cfg, increments: int, eps: float | None = None, band: float = 3.0, deformed: bool = False, refactor: int = 0, precond: str = "lu",
-        majorant: bool = False) -> dict:
+        majorant: bool = False, two_level: int = 0, exclude: float = -1.0, hybrid: bool = False) -> dict:
     """One cut (the default ADR where ``eps`` is None), its figures."""
     sim = job.build(cfg)
-    if eps is not None:
+    if eps is not None and two_level:
+        sim.solver = (HybridDR if hybrid else TwoLevelADR)(sim, two_level, eps, band, refactor, exclude)
+        sim.solver.prepare(sim.lam, sim.state)
+    elif eps is not None:
         sim.solver = PreconditionedDR(sim, eps, band, deformed, refactor, precond, majorant)
         sim.solver.prepare(sim.lam, sim.state)
     t0 = time.perf_counter()
@@ -162,16 +312,19 @@ def main(argv=None) -> dict:
     ap.add_argument("--refactor", type=int, default=0, help="also refactor M every this many steps of an increment (0: once per increment)")
     ap.add_argument("--deformed", action="store_true", help="bond directions of M from the deformed bonds (secant_stiffness(u))")
     ap.add_argument("--precond", choices=("lu", "amg"), default="lu", help="M^-1 by a sparse LU (splu) or one smoothed-aggregation V-cycle (pyamg)")
+    ap.add_argument("--two-level", type=int, default=0, metavar="EVERY", help="the ADR with a coarse correction every EVERY steps (TwoLevelADR) instead of M as its density")
+    ap.add_argument("--exclude", type=float, default=-1.0, help="two-level: no coarse motion within this many dx of the tool nor at points with a damaged bond (< 0: none excluded)")
+    ap.add_argument("--hybrid", action="store_true", help="two-level with --exclude R: the near field preconditioned by its block of M (HybridDR)")
     ap.add_argument("--majorant", action="store_true", help="M from perilam.stiffness.bond_majorant (one-bond coupling) instead of the secant stiffness")
     a = ap.parse_args(argv)
     cfg = config.CuttingConfig(n=a.n, fiber_angle_deg=a.angle)
     runs = {}
     if a.compare:
         runs["adr"] = cut(cfg, a.increments)
-    runs["preconditioned"] = cut(cfg, a.increments, a.eps, a.band, a.deformed, a.refactor, a.precond, a.majorant)
+    runs["preconditioned"] = cut(cfg, a.increments, a.eps, a.band, a.deformed, a.refactor, a.precond, a.majorant, a.two_level, a.exclude, a.hybrid)
     for name, r in runs.items():
         log(f"{name}: " + ", ".join(f"{k} {v}" for k, v in r.items()))
-    out = {"bench": "preconditioned_dr", "n": a.n, "angle_deg": a.angle, "eps": a.eps, "band_dx": a.band, "deformed": a.deformed, "refactor": a.refactor, "precond": a.precond, "majorant": a.majorant, **runs, **machine()}
+    out = {"bench": "preconditioned_dr", "n": a.n, "angle_deg": a.angle, "eps": a.eps, "band_dx": a.band, "deformed": a.deformed, "refactor": a.refactor, "precond": a.precond, "majorant": a.majorant, "two_level": a.two_level, "exclude_dx": a.exclude, "hybrid": a.hybrid, **runs, **machine()}
     emit(out)
     return out
 
