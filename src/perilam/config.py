@@ -314,7 +314,7 @@ def default_schedule(width, height, n, cut_length, contact_radius_factor=1.0) ->
     Both are the values measured with (100 and 3000) wherever n <= 200 on the default
     8 x 8 mm workpiece with its 3 mm travel."""
     numbers = (width, height, n, cut_length, contact_radius_factor)
-    if any(isinstance(v, bool) or not isinstance(v, (int, float)) or v <= 0 for v in numbers):
+    if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0 for v in numbers):
         return INCREMENTS_DEFAULT, SUBSTEPS_DEFAULT  # the fields' own validation names what is wrong
     dx = width / n
     across = max(float(n), height / dx)

@@ -183,3 +183,15 @@ def test_a_tool_increment_beyond_the_contact_radius_is_refused(kw, need):
     for n in (40, 150, 300, 600):
         c = config.CuttingConfig(n=n, contact_radius_factor=0.5)
         assert c.cut_length / (c.steps // c.substeps) <= 0.5 * c.dx * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("field", ["cut_length", "width", "height", "contact_radius_factor"])
+@pytest.mark.parametrize("value", [float("inf"), float("nan")])
+def test_a_non_finite_number_in_the_schedule_is_named_not_a_crash(field, value):
+    """The default schedule is worked out before the fields' own checks; a non-finite
+    travel or size must reach those checks (one 'field:' line) instead of failing there
+    (hypothesis found `--cut-length 1e400` raising OverflowError)."""
+    with pytest.raises(ValidationError) as e:
+        config.parse({"scenario": "cutting", field: value})
+    lines = config.format_errors(e.value)
+    assert any(line.startswith(f"{field}: must be a finite number") for line in lines), lines
