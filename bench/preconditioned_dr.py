@@ -3,7 +3,8 @@ relaxed cutting increment take if the slowest mode were not slow?
 
     NUMBA_CACHE_DIR=.numba_cache .venv/bin/python bench/preconditioned_dr.py \
         [--n 40] [--angle 90] [--eps 1e-3] [--increments 0] [--band 3] \
-        [--deformed] [--refactor 0] [--majorant] [--precond lu|amg] [--compare]
+        [--deformed] [--refactor 0] [--majorant] [--precond lu|amg] [--compare] \
+        [--two-level EVERY [--exclude R] [--hybrid]]
 
 An experiment, not a perilam solver. The default cut is run with the ADR's diagonal
 density Lambda replaced by the matrix
@@ -19,7 +20,8 @@ regular; ``--deformed`` turns the bond directions of K_s to the deformed bonds'.
 ``--majorant`` puts `perilam.stiffness.bond_majorant` in place of K_s: a matrix above it
 that couples only points one bond apart (3-4 x fewer entries). ``--precond amg`` applies
 M^-1 as one smoothed-aggregation V-cycle (pyamg, ``pip install -e '.[bench]'``) in place
-of the sparse LU. The update is the ADR's with M in place of Lambda (solvers/adr.py):
+of the sparse LU. ``--two-level EVERY [--exclude R] [--hybrid]`` runs instead the ADR with
+a coarse correction (``TwoLevelADR``) and the near field preconditioned (``HybridDR``). The update is the ADR's with M in place of Lambda (solvers/adr.py):
 
     v^{n+1/2} = ((2 - c) v^{n-1/2} + 2 M^-1 F^n) / (2 + c),   U^{n+1} = U^n + v^{n+1/2},
     c = 2 sqrt( -(F^n - F^{n-1}) . v / (v . M v) )   (0 where the radicand is <= 0).
@@ -77,6 +79,26 @@ def rigid_modes(x: np.ndarray) -> np.ndarray:
     return B
 
 
+def preconditioned_update(solver, state, free, F: np.ndarray, a: np.ndarray, vMv) -> None:
+    """The ADR's update with a = M^-1 F^n on the free dofs (module doc), written to state:
+    the damping c from -(F^n - F^{n-1}) . v / vMv(v), the velocity and displacement, and the
+    ADR's residual."""
+    fidx = solver.fidx
+    v = state.v.ravel()[fidx]
+    if state.step == 0:
+        c, vn = 0.0, a / 2.0
+    else:
+        num, den = -(F - solver.f_prev) @ v, vMv(v)
+        c = min(2.0 * np.sqrt(num / den), 1.999) if (num > 0 and den > 0) else 0.0
+        vn = ((2.0 - c) * v + 2.0 * a) / (2.0 + c)
+    solver.f_prev = F.copy()
+    state.v.ravel()[fidx] = vn
+    state.u.ravel()[fidx] += vn
+    rfix = float(np.sum(state.force[~free] ** 2))
+    solver.residual = float(np.sqrt(F @ F) / max(np.sqrt(rfix) + solver.extra_norm, 1e-300))
+    solver.last_damping = c
+
+
 class PreconditionedDR(AdaptiveDynamicRelaxation):
     """The ADR's update with the matrix M of the module doc in place of Lambda."""
 
@@ -127,21 +149,8 @@ class PreconditionedDR(AdaptiveDynamicRelaxation):
         sub = self.sim.loading.inc.sub
         if state.step == 0 or sub == 0 or (self.refactor and sub % self.refactor == 0):
             self._factor(state)
-        fidx = self.fidx
-        F = state.force.ravel()[fidx]
-        v = state.v.ravel()[fidx]
-        if state.step == 0:
-            c, vn = 0.0, self.solve(F) / 2.0
-        else:
-            num, den = -(F - self.f_prev) @ v, v @ (self.M @ v)
-            c = min(2.0 * np.sqrt(num / den), 1.999) if (num > 0 and den > 0) else 0.0
-            vn = ((2.0 - c) * v + 2.0 * self.solve(F)) / (2.0 + c)
-        self.f_prev = F.copy()
-        state.v.ravel()[fidx] = vn
-        state.u.ravel()[fidx] += vn
-        rfix = float(np.sum(state.force[~free] ** 2))
-        self.residual = float(np.sqrt(F @ F) / max(np.sqrt(rfix) + self.extra_norm, 1e-300))
-        self.last_damping = c
+        F = state.force.ravel()[self.fidx]
+        preconditioned_update(self, state, free, F, self.solve(F), lambda v: v @ (self.M @ v))
 
 
 class TwoLevelADR(AdaptiveDynamicRelaxation):
@@ -246,32 +255,24 @@ class HybridDR(TwoLevelADR):
         # every near point may meet the tool within the increment (a chip piece does), so each
         # carries the contact bound, not only those in the band when M was formed
         self.Mn = (Mn + sp.diags(abs(self.M[nd][:, far]) @ np.ones(len(far)) + self.kc)).tocsc()
-        self.near_lu = splu(self.Mn)
+        self.near_lu = splu(self.Mn) if len(nd) else None
         self.factor_s += time.perf_counter() - t0
         self.levels = self.levels[:2] + [(len(nd), self.Mn.nnz)]
 
     def relax(self, state, free) -> None:
-        fidx, nd = self.fidx, self.near
-        F = state.force.ravel()[fidx]
-        v = state.v.ravel()[fidx]
+        nd = self.near
+        F = state.force.ravel()[self.fidx]
         a = F / self.lam_free
         if len(nd):
             a[nd] = self.near_lu.solve(F[nd])
-        if state.step == 0:
-            c, vn = 0.0, a / 2.0
-        else:
+
+        def vMv(v):
             mv = self.lam_free * v
             if len(nd):
                 mv[nd] = self.Mn @ v[nd]
-            num, den = -(F - self.f_prev) @ v, v @ mv
-            c = min(2.0 * np.sqrt(num / den), 1.999) if (num > 0 and den > 0) else 0.0
-            vn = ((2.0 - c) * v + 2.0 * a) / (2.0 + c)
-        self.f_prev = F.copy()
-        state.v.ravel()[fidx] = vn
-        state.u.ravel()[fidx] += vn
-        rfix = float(np.sum(state.force[~free] ** 2))
-        self.residual = float(np.sqrt(F @ F) / max(np.sqrt(rfix) + self.extra_norm, 1e-300))
-        self.last_damping = c
+            return v @ mv
+
+        preconditioned_update(self, state, free, F, a, vMv)
 
 
 def cut(cfg, increments: int, eps: float | None = None, band: float = 3.0, deformed: bool = False, refactor: int = 0, precond: str = "lu",
@@ -317,6 +318,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--hybrid", action="store_true", help="two-level with --exclude R: the near field preconditioned by its block of M (HybridDR)")
     ap.add_argument("--majorant", action="store_true", help="M from perilam.stiffness.bond_majorant (one-bond coupling) instead of the secant stiffness")
     a = ap.parse_args(argv)
+    if a.hybrid and (a.two_level <= 0 or a.exclude < 0):
+        ap.error("--hybrid needs --two-level EVERY > 0 and --exclude R >= 0 (the near field it preconditions)")
     cfg = config.CuttingConfig(n=a.n, fiber_angle_deg=a.angle)
     runs = {}
     if a.compare:
