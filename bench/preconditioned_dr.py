@@ -45,7 +45,7 @@ import sys
 import time
 
 # One BLAS thread, as the kernels run on one: the vector products here are 1e4-1e5 long,
-# and OpenBLAS's own threads on a shared 2-core machine cost ~8 ms a call (against 0.03).
+# and OpenBLAS's own threads on a shared 2-core machine made a step 3x slower (bench/README.md).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from pathlib import Path
 
