@@ -21,7 +21,8 @@ regular; ``--deformed`` turns the bond directions of K_s to the deformed bonds'.
 that couples only points one bond apart (3-4 x fewer entries). ``--precond amg`` applies
 M^-1 as one smoothed-aggregation V-cycle (pyamg, ``pip install -e '.[bench]'``) in place
 of the sparse LU. ``--two-level EVERY [--exclude R] [--hybrid]`` runs instead the ADR with
-a coarse correction (``TwoLevelADR``) and the near field preconditioned (``HybridDR``). The update is the ADR's with M in place of Lambda (solvers/adr.py):
+a coarse correction (``TwoLevelADR``) and the near field preconditioned (``HybridDR``).
+The update is the ADR's with M in place of Lambda (solvers/adr.py):
 
     v^{n+1/2} = ((2 - c) v^{n-1/2} + 2 M^-1 F^n) / (2 + c),   U^{n+1} = U^n + v^{n+1/2},
     c = 2 sqrt( -(F^n - F^{n-1}) . v / (v . M v) )   (0 where the radicand is <= 0).
@@ -34,8 +35,9 @@ steps per e-fold have eigenvalues near 1 under this M.
 Printed: steps, increments that met both tests, F_c with its ci95, damage depth,
 imbalance, the steps of every increment, the factorisations (or AMG set-ups) and their
 time, the assembly time, the mean time of one application of M^-1 (apply_ms), the levels
-(unknowns, entries), the wall time and the ms per step. ``--increments K`` stops after K increments (0: the whole cut); ``--compare``
-runs the default ADR on the same config first. Last stdout line: JSON.
+(unknowns, entries), the wall time and the ms per step. ``--increments K`` stops after K
+increments (0: the whole cut); ``--compare`` runs the default ADR on the same config
+first. Last stdout line: JSON.
 """
 from __future__ import annotations
 
@@ -99,40 +101,61 @@ def preconditioned_update(solver, state, free, F: np.ndarray, a: np.ndarray, vMv
     solver.last_damping = c
 
 
-class PreconditionedDR(AdaptiveDynamicRelaxation):
-    """The ADR's update with the matrix M of the module doc in place of Lambda."""
+class MatrixDR(AdaptiveDynamicRelaxation):
+    """What the solvers below share: the cut's free dofs, its tool's contact bound k_c,
+    Lambda on the free dofs, the counters the script prints, when a matrix is re-formed,
+    and the matrix K + diag(k_c on the tool band) + eps Lambda on the free dofs."""
 
-    def __init__(self, sim, eps: float, band_dx: float, deformed: bool = False, refactor: int = 0, precond: str = "lu", majorant: bool = False):
+    def __init__(self, sim, eps: float, band_dx: float, refactor: int = 0):
         super().__init__(sim.solver.steps, "velocity")
-        self.refactor, self.precond = int(refactor), precond
-        self.stiffness = bond_majorant if majorant else secant_stiffness
-        self.sim, self.eps, self.band, self.deformed = sim, float(eps), float(band_dx) * sim.body.dx, bool(deformed)
+        self.sim, self.eps, self.band, self.refactor = sim, float(eps), float(band_dx) * sim.body.dx, int(refactor)
         self.fidx = np.flatnonzero(sim.loading.free.ravel())
         self.tool = [t for t in sim.terms if t.name == "contact"][0].tool
         self.kc = self.tool.stiffness_bound()
         self.lam_free = np.repeat(sim.lam, 2)[self.fidx]
         self.factorisations, self.factor_s, self.assemble_s, self.apply_s, self.applies = 0, 0.0, 0.0, 0.0, 0
 
-    def _factor(self, state) -> None:
+    def due(self, state) -> bool:
+        """Re-form at the first step, at each tool increment, and every ``refactor`` steps of one."""
+        sub = self.sim.loading.inc.sub
+        return state.step == 0 or sub == 0 or bool(self.refactor and sub % self.refactor == 0)
+
+    def banded(self, stiffness, state, u) -> sp.spmatrix:
+        """stiffness(system, u) on the free dofs, with the current damage, plus the tool
+        band's contact bound and eps Lambda; its assembly is timed."""
         sim, fidx = self.sim, self.fidx
         t0 = time.perf_counter()
         sim.internal.sync_intact()
-        K = self.stiffness(sim.system, state.u if self.deformed else None)[fidx][:, fidx]
+        K = stiffness(sim.system, u)[fidx][:, fidx]
         near = near_tool(sim, self.tool, state.u, self.band)
-        diag = np.repeat(near * self.kc, 2)[fidx] + self.eps * self.lam_free
+        M = K + sp.diags(np.repeat(near * self.kc, 2)[fidx] + self.eps * self.lam_free)
         self.assemble_s += time.perf_counter() - t0
+        return M
+
+
+class PreconditionedDR(MatrixDR):
+    """The ADR's update with the matrix M of the module doc in place of Lambda."""
+
+    def __init__(self, sim, eps: float, band_dx: float, deformed: bool = False, refactor: int = 0, precond: str = "lu", majorant: bool = False):
+        super().__init__(sim, eps, band_dx, refactor)
+        self.precond, self.deformed = precond, bool(deformed)
+        self.stiffness = bond_majorant if majorant else secant_stiffness
+
+    def _factor(self, state) -> None:
+        M = self.banded(self.stiffness, state, state.u if self.deformed else None)
+        sim, fidx = self.sim, self.fidx
         t0 = time.perf_counter()
         if self.precond == "amg":
             # one smoothed-aggregation V-cycle as M^-1, near-nullspace the rigid motions of the free dofs
             import pyamg
 
-            self.M = (K + sp.diags(diag)).tocsr()
+            self.M = M.tocsr()
             B = rigid_modes(sim.body.x)
             ml = pyamg.smoothed_aggregation_solver(self.M, B=B[fidx], symmetry="symmetric", max_coarse=500, coarse_solver="splu")
             self.M_inv = ml.aspreconditioner(cycle="V")
             self.levels = [(lvl.A.shape[0], lvl.A.nnz) for lvl in ml.levels]
         else:
-            self.M = (K + sp.diags(diag)).tocsc()
+            self.M = M.tocsc()
             self.M_inv = splu(self.M).solve
             self.levels = [(self.M.shape[0], self.M.nnz)]
         self.factor_s += time.perf_counter() - t0
@@ -146,14 +169,13 @@ class PreconditionedDR(AdaptiveDynamicRelaxation):
         return a
 
     def step(self, state, free) -> None:
-        sub = self.sim.loading.inc.sub
-        if state.step == 0 or sub == 0 or (self.refactor and sub % self.refactor == 0):
+        if self.due(state):
             self._factor(state)
         F = state.force.ravel()[self.fidx]
         preconditioned_update(self, state, free, F, self.solve(F), lambda v: v @ (self.M @ v))
 
 
-class TwoLevelADR(AdaptiveDynamicRelaxation):
+class TwoLevelADR(MatrixDR):
     """The default ADR (Lambda, its damping, its steps) with a Galerkin coarse correction
     every ``every`` steps (``--two-level EVERY``):
 
@@ -170,26 +192,14 @@ class TwoLevelADR(AdaptiveDynamicRelaxation):
     are zeroed (empty columns dropped): the coarse space moves the far field only."""
 
     def __init__(self, sim, every: int, eps: float, band_dx: float, refactor: int = 0, exclude_dx: float = -1.0):
-        super().__init__(sim.solver.steps, "velocity")
-        self.sim, self.every, self.eps, self.band, self.refactor = sim, int(every), float(eps), float(band_dx) * sim.body.dx, int(refactor)
-        self.exclude = float(exclude_dx) * sim.body.dx
-        self.fidx = np.flatnonzero(sim.loading.free.ravel())
-        self.tool = [t for t in sim.terms if t.name == "contact"][0].tool
-        self.kc = self.tool.stiffness_bound()
-        self.lam_free = np.repeat(sim.lam, 2)[self.fidx]
-        self.P = None
-        self.factorisations, self.factor_s, self.assemble_s, self.apply_s, self.applies = 0, 0.0, 0.0, 0.0, 0
+        super().__init__(sim, eps, band_dx, refactor)
+        self.every, self.exclude, self.P0 = int(every), float(exclude_dx) * sim.body.dx, None
 
     def _form(self, state) -> None:
         sim, fidx = self.sim, self.fidx
+        self.M = self.banded(bond_majorant, state, state.u).tocsr()
         t0 = time.perf_counter()
-        sim.internal.sync_intact()
-        near = near_tool(sim, self.tool, state.u, self.band)
-        diag = np.repeat(near * self.kc, 2)[fidx] + self.eps * self.lam_free
-        self.M = (bond_majorant(sim.system, state.u)[fidx][:, fidx] + sp.diags(diag)).tocsr()
-        self.assemble_s += time.perf_counter() - t0
-        t0 = time.perf_counter()
-        if self.P is None:
+        if self.P0 is None:
             import pyamg
 
             B = rigid_modes(sim.body.x)
@@ -212,8 +222,7 @@ class TwoLevelADR(AdaptiveDynamicRelaxation):
         self.factorisations += 1
 
     def step(self, state, free) -> None:
-        sub = self.sim.loading.inc.sub
-        if state.step == 0 or sub == 0 or (self.refactor and sub % self.refactor == 0):
+        if self.due(state):
             self._form(state)
         fidx = self.fidx
         u0 = state.u.ravel()[fidx].copy()
@@ -251,10 +260,10 @@ class HybridDR(TwoLevelADR):
         t0 = time.perf_counter()
         nd = self.near
         far = np.setdiff1d(np.arange(len(self.fidx)), nd)
-        Mn = self.M[nd][:, nd]
+        rows = self.M[nd]
         # every near point may meet the tool within the increment (a chip piece does), so each
         # carries the contact bound, not only those in the band when M was formed
-        self.Mn = (Mn + sp.diags(abs(self.M[nd][:, far]) @ np.ones(len(far)) + self.kc)).tocsc()
+        self.Mn = (rows[:, nd] + sp.diags(abs(rows[:, far]) @ np.ones(len(far)) + self.kc)).tocsc()
         self.near_lu = splu(self.Mn) if len(nd) else None
         self.factor_s += time.perf_counter() - t0
         self.levels = self.levels[:2] + [(len(nd), self.Mn.nnz)]
