@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from _runs import assert_same_bits, fields, run
+from _runs import assert_same_bits, fields, run, warm
 
 # real processes and whole runs: deselect with -m 'not slow' for a quick unit loop
 pytestmark = pytest.mark.slow
@@ -25,6 +25,9 @@ def runs(tmp_path_factory):
 
     def get(case, threads, tag=""):
         key = (case, threads, tag)
+        if not done:
+            for c in CASES.values():
+                warm(c)  # every compared run loads the same compiled kernels from the cache
         if key not in done:
             out = tmp_path_factory.mktemp(f"{case}_{threads}{tag}")
             r = run(CASES[case] + ["--out", out], threads=threads)
