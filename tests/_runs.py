@@ -39,20 +39,6 @@ def start(args, threads=1) -> subprocess.Popen:
     return subprocess.Popen(cli(*args), env=env(threads), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def warm(args, threads=1, timeout=120) -> None:
-    """Run ``args`` (a CLI command without ``--out``) once into a throw-away folder, so that
-    numba's cache holds every kernel the command uses before the runs a test compares.
-    A kernel compiled in the running process and the same kernel loaded from the cache
-    can differ in their last bits (docs/reliability.md, "What bits depend on"), and bond
-    failure amplifies that: a bit-for-bit comparison between processes holds only where
-    each of them loads the kernels from the cache."""
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as d:
-        r = run(list(args) + ["--out", Path(d) / "warm"], threads=threads, timeout=timeout)
-        assert r.returncode == 0, r.stderr
-
-
 def wait_for(path: Path, proc: subprocess.Popen, timeout=90.0) -> bool:
     """Poll until ``path`` exists; False if the process ended first."""
     t0 = time.monotonic()

@@ -27,6 +27,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+#: fast-math flags of the stencil kernels: no NaN/Inf and no signed zeros assumed, but no
+#: FMA contraction and no reassociation, which LLVM's code generator applies or not by
+#: context (a kernel compiled in the running process or loaded from numba's cache, one
+#: caller or another): with them, the same source gave results that differ in the last
+#: bits on an Intel Xeon (docs/reliability.md, "What bits depend on")
+FASTMATH = {"nnan", "ninf", "nsz"}
+
 #: most distinct bond offsets a stencil layout accepts (a horizon of 8 dx has 100 half-offsets)
 MAX_OFFSETS = 400
 
@@ -153,7 +160,7 @@ def gather_force(F0, F1, slot, force):
 # "One sweep").
 
 
-@njit(fastmath=True, error_model="numpy", cache=True)
+@njit(fastmath=FASTMATH, error_model="numpy", cache=True)
 def _dilatation_stripe(st, U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure,
                        ncol, nx, ny, reach, point, n_broken, TH, tmp):
     """The unscaled dilatation sums sum_j G^d s_kj Lambda_kj w_kj (docs/model.md "Dilatation and force density")
@@ -211,7 +218,7 @@ def _dilatation_stripe(st, U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bou
                 tj[c] += tmp[c]
 
 
-@njit(fastmath=True, error_model="numpy", cache=True)
+@njit(fastmath=FASTMATH, error_model="numpy", cache=True)
 def _force_stripe(st, U0, U1, W, K, TH, shift, E0, E1, L0, A, ncol, nx, ny, reach, F0, F1, g0, g1):
     """Internal force density, N/mm^3 (docs/model.md "Dilatation and force density", "Equation of motion"),
     of the bonds owned by the rows of stripe ``st``:
@@ -256,7 +263,7 @@ def _force_stripe(st, U0, U1, W, K, TH, shift, E0, E1, L0, A, ncol, nx, ny, reac
                 f1j[c] -= g1[c]
 
 
-@njit(fastmath=True, cache=True)
+@njit(fastmath=FASTMATH, cache=True)
 def _scale_stripe(st, TH, dd, reach, ncol, n_stripes):
     """theta = d delta x (the stripe's sums), once they are complete; the last stripe takes
     the dead rows above it too."""
@@ -265,7 +272,7 @@ def _scale_stripe(st, TH, dd, reach, ncol, n_stripes):
         TH[i] *= dd
 
 
-@njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+@njit(parallel=True, fastmath=FASTMATH, error_model="numpy", cache=True)
 def stencil_dilatation_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure, dd,
                               ncol, nx, ny, reach, phase_ptr, phase_stripes, point, n_broken, TH, scratch):
     """theta_k = d delta sum_j G^d s_kj Lambda_kj w_kj (docs/model.md "Dilatation and force density") over all
@@ -280,7 +287,7 @@ def stencil_dilatation_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, 
         TH[i] *= dd
 
 
-@njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+@njit(parallel=True, fastmath=FASTMATH, error_model="numpy", cache=True)
 def stencil_force_kernel(U0, U1, W, K, TH, shift, E0, E1, L0, A, ncol, nx, ny, reach, phase_ptr, phase_stripes, F0, F1, scratch):
     """Internal force density over all stripes, in the three phases (``_force_stripe``)."""
     F0[:] = 0.0
@@ -332,7 +339,7 @@ def _sweep_order(i, n_stripes):
     return i
 
 
-@njit(fastmath=True, error_model="numpy", cache=True)
+@njit(fastmath=FASTMATH, error_model="numpy", cache=True)
 def _sweep_block(lo, hi, n_stripes, U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure, dd, A,
                  ncol, nx, ny, reach, point, n_broken, TH, F0, F1, scratch, done):
     """Stripes lo .. hi - 1 in one sweep: the dilatation of a stripe, the scaling of every
@@ -366,7 +373,7 @@ def _sweep_block(lo, hi, n_stripes, U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t,
             fp += 1
 
 
-@njit(fastmath=True, error_model="numpy", cache=True)
+@njit(fastmath=FASTMATH, error_model="numpy", cache=True)
 def _sweep_seam(m, n_stripes, U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure, dd, A,
                 ncol, nx, ny, reach, point, n_broken, TH, F0, F1, scratch):
     """What the blocks left at seam m = 2 (mod 3): its dilatation (after m - 1's and m + 1's,
@@ -380,7 +387,7 @@ def _sweep_seam(m, n_stripes, U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, 
         _force_stripe(sf, U0, U1, W, K, TH, shift, E0, E1, L0, A, ncol, nx, ny, reach, F0, F1, scratch[sf, 0], scratch[sf, 1])
 
 
-@njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+@njit(parallel=True, fastmath=FASTMATH, error_model="numpy", cache=True)
 def stencil_bond_force_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, bound_lo, bound_hi, check_failure, dd, A,
                               ncol, nx, ny, reach, n_stripes, blocks, point, n_broken, TH, F0, F1, scratch, done):
     """Dilatation and internal force density (``_dilatation_stripe``, ``_force_stripe``) in one
@@ -406,7 +413,7 @@ def stencil_bond_force_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, 
 SELECT_SEGMENT = 64
 
 
-@njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+@njit(parallel=True, fastmath=FASTMATH, error_model="numpy", cache=True)
 def stencil_select_kernel(U0, U1, shift, E0, E1, L0, ncol, nx, ny, reach, seg, lo, hi, damaged, S, active):
     """The bonds an unfused failure law must see this step, by block of ``seg`` slots of
     one row and one offset: a block is active (active[o, r, b] = 1, the stretch

@@ -10,7 +10,7 @@ import pytest
 
 from perilam import checkpoint
 
-from _runs import assert_same_bits, kill, run, start, summary, wait_for, warm
+from _runs import assert_same_bits, kill, run, start, summary, wait_for
 
 # real processes and whole runs: deselect with -m 'not slow' for a quick unit loop
 pytestmark = pytest.mark.slow
@@ -25,7 +25,6 @@ ARGS = [
 @pytest.fixture(scope="module")
 def baseline(tmp_path_factory):
     out = tmp_path_factory.mktemp("base") / "run"
-    warm(ARGS)  # every run below loads the same compiled kernels from the cache
     r = run(ARGS + ["--out", out])
     assert r.returncode == 0, r.stderr
     s = summary(out)

@@ -2,10 +2,13 @@
 and 2 agree within 1e-10 relative (each run in its own process)."""
 from __future__ import annotations
 
+import json
+import subprocess
+
 import numpy as np
 import pytest
 
-from _runs import assert_same_bits, fields, run, warm
+from _runs import assert_same_bits, fields, run
 
 # real processes and whole runs: deselect with -m 'not slow' for a quick unit loop
 pytestmark = pytest.mark.slow
@@ -25,9 +28,6 @@ def runs(tmp_path_factory):
 
     def get(case, threads, tag=""):
         key = (case, threads, tag)
-        if not done:
-            for c in CASES.values():
-                warm(c)  # every compared run loads the same compiled kernels from the cache
         if key not in done:
             out = tmp_path_factory.mktemp(f"{case}_{threads}{tag}")
             r = run(CASES[case] + ["--out", out], threads=threads)
@@ -67,3 +67,23 @@ def test_thread_counts_agree(runs, case):
         worst[name] = float(np.abs(x[ok] - y[ok]).max() / scale) if ok.any() else 0.0
     bad = {k: v for k, v in worst.items() if v > RTOL}
     assert not bad, f"1 vs 2 threads differ beyond {RTOL:g} (relative to each array's max): {bad}"
+
+
+def test_compiled_and_cached_kernels_give_the_same_bits(tmp_path):
+    """The same command run twice into one empty numba cache: the first process compiles
+    every kernel, the second loads them.  Both give the same bits (docs/reliability.md,
+    "What bits depend on": with FMA contraction allowed the stencil kernels did not, on an
+    Intel Xeon, and bond failure turned that into 691 against 613 steps)."""
+    import os
+
+    from _runs import cli
+
+    e = {**os.environ, "NUMBA_NUM_THREADS": "1", "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    outs = []
+    for tag in ("compiled", "cached"):
+        out = tmp_path / tag
+        r = subprocess.run(cli(*CASES["tension"], "--out", out), env=e, capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        outs.append(out)
+    assert json.loads((outs[0] / "summary.json").read_text())["broken_bonds"] > 0
+    assert_same_bits(*outs)

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from _runs import assert_same_bits, env, run, warm
+from _runs import assert_same_bits, env, run
 
 # real processes and whole runs: deselect with -m 'not slow' for a quick unit loop
 pytestmark = pytest.mark.slow
@@ -54,7 +54,6 @@ def _wait(cond, timeout, what, procs=()):
 
 
 def test_worker_killed_mid_sweep(tmp_path):
-    warm(["cut", "--fiber-angle", ANGLES[0], "--no-progress"] + CUT)  # workers and references load the same kernels
     port = _free_port()
     addr = f"tcp://127.0.0.1:{port}"
     log = open(tmp_path / "dask.log", "w")
