@@ -1,14 +1,16 @@
 """Determinism: the same input and thread count give the same bits; NUMBA_NUM_THREADS=1
-and 2 agree within 1e-10 relative (each run in its own process)."""
+and 2 agree within 1e-10 relative; kernels compiled in the process and loaded from the
+cache give the same bits (each run in its own process)."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 
 import numpy as np
 import pytest
 
-from _runs import assert_same_bits, fields, run
+from _runs import assert_same_bits, cli, fields, run
 
 # real processes and whole runs: deselect with -m 'not slow' for a quick unit loop
 pytestmark = pytest.mark.slow
@@ -74,10 +76,6 @@ def test_compiled_and_cached_kernels_give_the_same_bits(tmp_path):
     every kernel, the second loads them.  Both give the same bits (docs/reliability.md,
     "What bits depend on": with FMA contraction allowed the stencil kernels did not, on an
     Intel Xeon, and bond failure turned that into 691 against 613 steps)."""
-    import os
-
-    from _runs import cli
-
     e = {**os.environ, "NUMBA_NUM_THREADS": "1", "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     outs = []
     for tag in ("compiled", "cached"):
