@@ -75,7 +75,8 @@ def test_compiled_and_cached_kernels_give_the_same_bits(tmp_path):
     """The same command run twice into one empty numba cache: the first process compiles
     every kernel, the second loads them.  Both give the same bits (docs/reliability.md,
     "What bits depend on": with FMA contraction allowed the stencil kernels did not, on an
-    Intel Xeon, and bond failure turned that into 691 against 613 steps)."""
+    Intel Xeon; this test failed there, and the same case run for 900 steps ended after
+    691 against 613 steps)."""
     e = {**os.environ, "NUMBA_NUM_THREADS": "1", "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     outs = []
     for tag in ("compiled", "cached"):
