@@ -4,6 +4,8 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 export NUMBA_CACHE_DIR ?= $(CURDIR)/.numba_cache
+# pytest-xdist workers for `make test`: CI has 2 cores; each worker runs numba on one thread.
+TEST_WORKERS ?= 2
 
 .PHONY: venv demo test validation bench clean
 
@@ -20,7 +22,7 @@ demo: $(STAMP)
 	@echo "demo pictures: demo-out/cut/*.png (damage_zoom.png, forces.png); ParaView: demo-out/cut/series.pvd"
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -x
+	$(BIN)/python -m pytest -q -x -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 
 validation: $(STAMP)
 	$(BIN)/python docs/make_validation.py

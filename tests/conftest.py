@@ -9,3 +9,11 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 # tests/_runs.py (subprocess runs, bit-level comparisons) is shared by tests/unit,
 # tests/e2e and tests/regression: make it importable from each of them.
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+
+def pytest_collection_modifyitems(config, items):
+    """Files marked `longest` (minutes each) go first.  `make test` runs two pytest-xdist
+    workers with `--dist loadfile`, which hands out whole files in collection order; a
+    file of minutes collected last would run alone on one worker while the other idles
+    (measured: 8 min 28 s with the fracture-energy file last, on a 2-core AMD EPYC)."""
+    items.sort(key=lambda item: item.get_closest_marker("longest") is None)  # stable: order kept otherwise

@@ -12,7 +12,7 @@ import pytest
 from _runs import assert_same_bits, cli, env, fields, run
 
 # real processes and whole runs: deselect with -m 'not slow' for a quick unit loop
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.longest]
 
 OUT = ["--no-vtu", "--no-plots", "--no-progress"]
 CASES = {

@@ -18,7 +18,7 @@ import pytest
 
 from perilam import config, job
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.longest]
 
 
 @functools.lru_cache(maxsize=None)
