@@ -15,5 +15,7 @@ def pytest_collection_modifyitems(config, items):
     """Files marked `longest` (minutes each) go first.  `make test` runs two pytest-xdist
     workers with `--dist loadfile`, which hands out whole files in collection order; a
     file of minutes collected last would run alone on one worker while the other idles
-    (measured: 8 min 28 s with the fracture-energy file last, on a 2-core AMD EPYC)."""
+    (the suite on a 2-core AMD EPYC: 12 min 38 s on one worker; on two, 8 min 28 s in
+    xdist's default order (files by test count, the four-test fracture-energy file late),
+    7 min 32 s with it first)."""
     items.sort(key=lambda item: item.get_closest_marker("longest") is None)  # stable: order kept otherwise
