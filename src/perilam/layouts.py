@@ -39,8 +39,8 @@ import numpy as np
 from .failure import FAIL_NEVER, FailureLaw, all_blocks, apply_damage, apply_damage_blocks, damage_kernel
 from .laminate import BondSystem, bond_stretch_kernel, dilatation_kernel, force_kernel
 from .pairs import pair_dilatation_kernel, pair_force_kernel, pair_layout
-from .stencil import (SELECT_SEGMENT, StencilLayout, active_blocks, failure_bounds, gather_force, scatter_displacement,
-                      stencil_bond_force_kernel, stencil_select_kernel, sweep_blocks)
+from .stencil import (SELECT_SEGMENT, SELECT_SLACK, StencilLayout, active_blocks, failure_bounds, gather_force,
+                      scatter_displacement, select_tiles, stencil_bond_force_kernel, stencil_select_kernel, sweep_blocks)
 
 
 class BondLayout:
@@ -373,14 +373,34 @@ class StencilBonds(_UndirectedBonds):
             self.active = np.zeros((g.n_offsets, g.ny, self.n_seg), np.uint8)
             self.damaged = np.zeros((g.n_offsets, g.ny, self.n_seg), np.uint8)
             self.blocks = np.zeros((self.active.size, 3), np.int64)
+            # the skip test of stencil_select_kernel: the reference field, how far each
+            # tile moved from it, each block's margin; a full pass resets the reference
+            self.U0r, self.U1r = np.zeros(g.n_slots), np.zeros(g.n_slots)
+            self.T = np.zeros((g.nrow, self.n_seg))
+            self.M = np.zeros(self.active.shape)
+            self.full_pass = True
         self.refresh()
         return self
+
+    #: share of the blocks that, evaluated by the skip test, makes the next pass a full one
+    #: with a new reference field (the field has moved on: the test skips too few)
+    REFERENCE_RESET_SHARE = 0.25
 
     def _stretch(self, u):
         g = self.grid
         scatter_displacement(u, g.slot, self.U0, self.U1)
-        stencil_select_kernel(self.U0, self.U1, g.shift, g.e0, g.e1, g.L0, g.ncol, g.nx, g.ny, g.reach, SELECT_SEGMENT,
-                              self.elastic_lo, self.elastic_hi, self.damaged, self.S, self.active)
+        full = self.full_pass
+        if full:
+            self.U0r[:] = self.U0
+            self.U1r[:] = self.U1
+            self.T[:] = 0.0
+        else:
+            select_tiles(self.U0, self.U1, self.U0r, self.U1r, g.ncol, g.nrow, g.nx, g.reach, SELECT_SEGMENT, self.T)
+        evaluated = stencil_select_kernel(self.U0, self.U1, g.shift, g.rise, g.e0, g.e1, g.L0, g.ncol, g.nx, g.ny, g.reach,
+                                          SELECT_SEGMENT, self.elastic_lo, self.elastic_hi, self.damaged, self.S, self.active,
+                                          self.T, self.M, full, SELECT_SLACK)
+        self.evaluated_blocks = evaluated  # undamaged blocks evaluated (diagnostics, tests)
+        self.full_pass = not full and evaluated > self.REFERENCE_RESET_SHARE * self.active.size
         m = active_blocks(self.active, g.n_slots, g.ncol, g.reach, g.nx, SELECT_SEGMENT, self.blocks)
         return self.blocks[:m]
 
@@ -421,6 +441,7 @@ class StencilBonds(_UndirectedBonds):
         self._base()
         if self.unfused:
             self._mark_damaged()
+            self.full_pass = True
 
     def _flags(self):
         return self.I

@@ -83,6 +83,7 @@ class StencilLayout:
         uy, ux = np.divmod(uniq, 2 * reach + 1)
         ux = ux - reach
         self.shift = (uy * self.ncol + ux).astype(np.int64)
+        self.rise = uy.astype(np.int64)  # rows from k up to j
         self.e0 = (ux * dx).astype(np.float64)
         self.e1 = (uy * dx).astype(np.float64)
         self.L0 = np.hypot(self.e0, self.e1)
@@ -409,8 +410,34 @@ def stencil_bond_force_kernel(U0, U1, W, K, FC, I, shift, E0, E1, L0, s_t, s_c, 
 SELECT_SEGMENT = 64
 
 
+#: absolute slack on a stretch in the skip test of ``stencil_select_kernel``: far above
+#: the rounding of a computed stretch (about 1e-16), far below any elastic margin (1e-3)
+SELECT_SLACK = 1e-9
+
+
 @njit(parallel=True, fastmath=FASTMATH, error_model="numpy", cache=True)
-def stencil_select_kernel(U0, U1, shift, E0, E1, L0, ncol, nx, ny, reach, seg, lo, hi, damaged, S, active):
+def select_tiles(U0, U1, U0r, U1r, ncol, nrow, nx, reach, seg, T):
+    """T[r, b] = max over the slots of row r, columns b seg .. b seg + m + 2 reach (the
+    block's own slots and every neighbour an offset reaches from them) of
+    |U0 - U0r| + |U1 - U1r|: a bound on how far any of those points moved since the
+    reference displacements U0r, U1r (the skip test of ``stencil_select_kernel``)."""
+    n_seg = T.shape[1]
+    for r in prange(nrow):
+        base = r * ncol
+        for b in range(n_seg):
+            lo = base + b * seg
+            hi = base + min(b * seg + seg, nx) + 2 * reach
+            t = 0.0
+            for k in range(lo, hi):
+                d = abs(U0[k] - U0r[k]) + abs(U1[k] - U1r[k])
+                if d > t:
+                    t = d
+            T[r, b] = t
+
+
+@njit(parallel=True, fastmath=FASTMATH, error_model="numpy", cache=True)
+def stencil_select_kernel(U0, U1, shift, rise, E0, E1, L0, ncol, nx, ny, reach, seg, lo, hi, damaged, S, active,
+                          T, M, full, slack):
     """The bonds an unfused failure law must see this step, by block of ``seg`` slots of
     one row and one offset: a block is active (active[o, r, b] = 1, the stretch
     s = (|y| - |xi|)/|xi| of its bonds written to S, docs/model.md "Discretisation") where
@@ -418,10 +445,20 @@ def stencil_select_kernel(U0, U1, shift, E0, E1, L0, ncol, nx, ny, reach, seg, l
     (``FailureLaw.elastic_stretch`` through ``failure_bounds``) or where the block already
     holds a damaged bond (damaged[o, r, b], kept by ``apply_damage_blocks``); elsewhere the
     law would change nothing and S is not written.  The test is one vectorised count per
-    block, as in the dilatation kernel."""
+    block, as in the dilatation kernel.
+
+    A block is not evaluated at all where it provably stays inside its interval: |y| is
+    1-Lipschitz, so a bond's stretch moves by at most (|du_k| + |du_j|) / |xi| between two
+    displacement fields.  With T (``select_tiles``: how far the block's points moved since
+    the reference field) and M[o, r, b] (the block's margin to its interval when it was
+    last evaluated, less its own T then, over |xi|), the block is inside its interval
+    while (T[r, b] + T[r + rise_o, b]) / |xi| < M[o, r, b]; it is then inactive, which is
+    what evaluating it would give.  ``full``: evaluate every block (the reference field
+    was just reset, T = 0).  Returns the number of undamaged blocks evaluated."""
     tiny = 1e-300
     n_off = len(shift)
     n_seg = active.shape[2]
+    evaluated = 0
     for r in prange(ny):
         base = r * ncol + reach
         for o in range(n_off):
@@ -432,7 +469,12 @@ def stencil_select_kernel(U0, U1, shift, E0, E1, L0, ncol, nx, ny, reach, seg, l
             il0 = 1.0 / l0
             s_lo = lo[o]
             s_hi = hi[o]
+            rj = r + rise[o]
             for b in range(n_seg):
+                moved = (T[r, b] + T[rj, b]) * il0
+                if damaged[o, r, b] == 0 and not full and moved < M[o, r, b]:
+                    active[o, r, b] = 0
+                    continue
                 k0 = base + b * seg
                 m = min(seg, nx - b * seg)
                 u0k = U0[k0:k0 + m]
@@ -440,20 +482,27 @@ def stencil_select_kernel(U0, U1, shift, E0, E1, L0, ncol, nx, ny, reach, seg, l
                 u1k = U1[k0:k0 + m]
                 u1j = U1[k0 + sh:k0 + sh + m]
                 near = 0
+                margin = np.inf
                 for c in range(m):  # contiguous slots, no index array: SIMD
                     y0 = e0 + (u0j[c] - u0k[c])
                     y1 = e1 + (u1j[c] - u1k[c])
                     s = (np.sqrt(y0 * y0 + y1 * y1) + tiny - l0) * il0
                     near += (s > s_hi) | (s < s_lo)
+                    margin = min(margin, min(s_hi - s, s - s_lo))
+                M[o, r, b] = margin - moved - slack
                 if near == 0 and damaged[o, r, b] == 0:
                     active[o, r, b] = 0
+                    evaluated += 1
                     continue
+                if damaged[o, r, b] == 0:
+                    evaluated += 1
                 active[o, r, b] = 1
                 out = S[o, k0:k0 + m]
                 for c in range(m):
                     y0 = e0 + (u0j[c] - u0k[c])
                     y1 = e1 + (u1j[c] - u1k[c])
                     out[c] = (np.sqrt(y0 * y0 + y1 * y1) + tiny - l0) * il0
+    return evaluated
 
 
 @njit(cache=True)

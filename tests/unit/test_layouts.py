@@ -181,6 +181,45 @@ def test_the_stencil_updates_only_the_bonds_the_law_can_change(law):
         assert sel.impl.dissipated() == pytest.approx(ref.impl.dissipated(), rel=1e-9)
 
 
+def test_the_skip_test_never_hides_a_block_that_leaves_its_interval():
+    """The stencil's selection skips a block without evaluating it while the points it
+    touches have moved too little since the reference field to take any of its bonds out
+    of the elastic interval (stencil_select_kernel).  Under a slow drift that takes bonds
+    past their strength one after another (the way an ADR run creeps), plus noise, every
+    step must give the bits of evaluating every block; and the test must have skipped
+    blocks, let blocks through that had been skipped, and reset its reference field.
+    Every fifth step a few single points are kicked by 1 % of dx, past the matrix's
+    elastic stretch on their own: a block sees such a kick only through the tile of the
+    bond's far end, a row or more above its own."""
+    body, fam, s = _holed_system()
+    rng = np.random.default_rng(11)
+    drift = rng.normal(size=(s.n_points, 2))
+    sel, every = _cohesive(s, fam, "stencil"), _cohesive(s, fam, "stencil")
+    u = np.zeros((s.n_points, 2))
+    skipped, resets, newly_active = 0, 0, 0
+    was_active = np.zeros_like(sel.impl.active)
+    for step in range(80):
+        u += drift * (1.5e-4 * body.dx) + rng.normal(size=u.shape) * (2e-5 * body.dx)
+        if step % 5 == 4:
+            u[rng.choice(s.n_points, 3, replace=False)] += rng.normal(size=(3, 2)) * (1e-2 * body.dx)
+        every.impl.damaged[...] = 1  # every block evaluated, as a full pass
+        full = sel.impl.full_pass
+        F, G = np.zeros_like(u), np.zeros_like(u)
+        sel(u, F)
+        every(u, G)
+        np.testing.assert_array_equal(F, G)
+        impl = sel.impl
+        resets += int(full)
+        if not full:
+            skipped += impl.active.size - impl.evaluated_blocks - int(impl.damaged.sum())
+        newly_active += int(np.count_nonzero(impl.active & ~was_active))
+        was_active |= impl.active
+    np.testing.assert_array_equal(sel.impl.R, every.impl.R)
+    np.testing.assert_array_equal(sel.impl.H, every.impl.H)
+    assert 0 < np.count_nonzero(sel.impl.R < 1) < sel.impl.R.size  # bonds softened, not all
+    assert skipped > 0 and newly_active > 0 and resets > 1
+
+
 def test_a_restored_stencil_state_keeps_updating_its_damaged_blocks():
     """After set_bond_state the record of damaged blocks comes from the restored 1 - D: a
     run resumed from a snapshot takes the same steps as one that went on."""
