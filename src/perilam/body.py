@@ -58,7 +58,7 @@ class Body:
     def uniform_volume(self) -> bool:
         """Every point has the same volume (one ply, or plies of equal thickness)."""
         t = self.ply_thickness
-        return bool(np.all(t == t[0]))
+        return len(t) == 1 or bool(np.all(t == t[0]))
 
     @property
     def volume(self) -> float:

@@ -16,6 +16,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from tqdm.auto import tqdm
 
 from .body import Body
@@ -69,6 +70,19 @@ class Loading:
     def summary(self, sim, hist: dict, fields: dict) -> dict:
         """Scenario entries of summary.json."""
         return {}
+
+
+@njit(cache=True)
+def all_good(u: np.ndarray, force: np.ndarray, limit: float) -> bool:
+    """Every displacement within [-limit, limit] (NaN is not) and every force density
+    finite: the fault guard's test, in one pass over both arrays."""
+    for v in u.ravel():
+        if not (-limit <= v <= limit):
+            return False
+    for f in force.ravel():
+        if not np.isfinite(f):
+            return False
+    return True
 
 
 def _first_bad(a: np.ndarray, limit: float | None):
@@ -187,12 +201,10 @@ class Simulation:
 
     def guard(self, n: int) -> None:
         """Raise NumericalFault if step n left NaN/Inf or a runaway displacement.
-        Cheap when all is well: four reductions, no temporary arrays."""
+        Cheap when all is well: one pass over u and the forces, no temporary arrays."""
         st = self.state
         lim = self.runaway_limit
-        u_hi, u_lo = st.u.max(), st.u.min()
-        f_hi, f_lo = st.force.max(), st.force.min()
-        if u_hi <= lim and u_lo >= -lim and np.isfinite(f_hi) and np.isfinite(f_lo):
+        if all_good(st.u, st.force, float(lim)):
             return
         bad_f = _first_bad(st.force, None)
         if bad_f is not None:  # the cause; NaN in u follows from it
