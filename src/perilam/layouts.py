@@ -368,7 +368,9 @@ class StencilBonds(_UndirectedBonds):
             # elastic interval or hold damage (stencil_select_kernel); it would leave the
             # rest of the body as it is
             el_t, el_c = law.elastic_stretch()
-            self.elastic_lo, self.elastic_hi = failure_bounds(g, system.fail_class[g.up_idx], el_t, el_c)
+            # finite, for the kernel's margins under FASTMATH (no Inf); the same test for any
+            # finite stretch
+            self.elastic_lo, self.elastic_hi = (np.clip(b, -1e300, 1e300) for b in failure_bounds(g, system.fail_class[g.up_idx], el_t, el_c))
             self.n_seg = -(-g.nx // SELECT_SEGMENT)
             self.active = np.zeros((g.n_offsets, g.ny, self.n_seg), np.uint8)
             self.damaged = np.zeros((g.n_offsets, g.ny, self.n_seg), np.uint8)

@@ -451,7 +451,7 @@ def stencil_select_kernel(U0, U1, shift, rise, E0, E1, L0, ncol, nx, ny, reach, 
     1-Lipschitz, so a bond's stretch moves by at most (|du_k| + |du_j|) / |xi| between two
     displacement fields.  With T (``select_tiles``: how far the block's points moved since
     the reference field) and M[o, r, b] (the block's margin to its interval when it was
-    last evaluated, less its own T then, over |xi|), the block is inside its interval
+    last evaluated, to a factor of 2 below, less its own T then, over |xi|), the block is inside its interval
     while (T[r, b] + T[r + rise_o, b]) / |xi| < M[o, r, b]; it is then inactive, which is
     what evaluating it would give.  ``full``: evaluate every block (the reference field
     was just reset, T = 0).  Returns the number of undamaged blocks evaluated."""
@@ -469,6 +469,13 @@ def stencil_select_kernel(U0, U1, shift, rise, E0, E1, L0, ncol, nx, ny, reach, 
             il0 = 1.0 / l0
             s_lo = lo[o]
             s_hi = hi[o]
+            # margin levels: d = the margin of an unstretched bond (lo < 0 < hi, finite:
+            # StencilBonds clips them, FASTMATH assumes no Inf), in fractions 3/4 .. 1/8
+            d = min(s_hi, -s_lo)
+            h1, g1 = s_hi - 0.75 * d, s_lo + 0.75 * d
+            h2, g2 = s_hi - 0.5 * d, s_lo + 0.5 * d
+            h3, g3 = s_hi - 0.25 * d, s_lo + 0.25 * d
+            h4, g4 = s_hi - 0.125 * d, s_lo + 0.125 * d
             rj = r + rise[o]
             for b in range(n_seg):
                 moved = (T[r, b] + T[rj, b]) * il0
@@ -482,13 +489,31 @@ def stencil_select_kernel(U0, U1, shift, rise, E0, E1, L0, ncol, nx, ny, reach, 
                 u1k = U1[k0:k0 + m]
                 u1j = U1[k0 + sh:k0 + sh + m]
                 near = 0
-                margin = np.inf
-                for c in range(m):  # contiguous slots, no index array: SIMD
+                n1 = 0
+                n2 = 0
+                n3 = 0
+                n4 = 0
+                for c in range(m):  # contiguous slots, no index array: SIMD (counts, no min)
                     y0 = e0 + (u0j[c] - u0k[c])
                     y1 = e1 + (u1j[c] - u1k[c])
                     s = (np.sqrt(y0 * y0 + y1 * y1) + tiny - l0) * il0
                     near += (s > s_hi) | (s < s_lo)
-                    margin = min(margin, min(s_hi - s, s - s_lo))
+                    n1 += (s > h1) | (s < g1)
+                    n2 += (s > h2) | (s < g2)
+                    n3 += (s > h3) | (s < g3)
+                    n4 += (s > h4) | (s < g4)
+                # the margin, to a factor of 2: the widest of d/8, d/4, d/2, 3d/4 that no
+                # bond of the block comes nearer to a bound
+                if n4 > 0:
+                    margin = 0.0
+                elif n3 > 0:
+                    margin = 0.125 * d
+                elif n2 > 0:
+                    margin = 0.25 * d
+                elif n1 > 0:
+                    margin = 0.5 * d
+                else:
+                    margin = 0.75 * d
                 M[o, r, b] = margin - moved - slack
                 if near == 0 and damaged[o, r, b] == 0:
                     active[o, r, b] = 0
