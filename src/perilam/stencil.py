@@ -451,8 +451,10 @@ def stencil_select_kernel(U0, U1, shift, rise, E0, E1, L0, ncol, nx, ny, reach, 
     1-Lipschitz, so a bond's stretch moves by at most (|du_k| + |du_j|) / |xi| between two
     displacement fields.  With T (``select_tiles``: how far the block's points moved since
     the reference field) and M[o, r, b] (the block's margin to its interval when it was
-    last evaluated, to a factor of 2 below, less its own T then, over |xi|), the block is inside its interval
-    while (T[r, b] + T[r + rise_o, b]) / |xi| < M[o, r, b]; it is then inactive, which is
+    last evaluated, less its own T then over |xi|; the margin is counted at four levels,
+    so it is taken up to a factor of 2 low, and as 0 below 1/8 of an unstretched bond's),
+    the block is inside its interval while (T[r, b] + T[r + rise_o, b]) / |xi| <
+    M[o, r, b]; it is then inactive, which is
     what evaluating it would give.  ``full``: evaluate every block (the reference field
     was just reset, T = 0).  Returns the number of undamaged blocks evaluated."""
     tiny = 1e-300
