@@ -454,9 +454,9 @@ def stencil_select_kernel(U0, U1, shift, rise, E0, E1, L0, ncol, nx, ny, reach, 
     last evaluated, less its own T then over |xi|; the margin is counted at four levels,
     so it is taken up to a factor of 2 low, and as 0 below 1/8 of an unstretched bond's),
     the block is inside its interval while (T[r, b] + T[r + rise_o, b]) / |xi| <
-    M[o, r, b]; it is then inactive, which is
-    what evaluating it would give.  ``full``: evaluate every block (the reference field
-    was just reset, T = 0).  Returns the number of undamaged blocks evaluated."""
+    M[o, r, b]; it is then inactive, which is what evaluating it would give.  ``full``:
+    evaluate every block (the reference field was just reset, T = 0).  Returns the
+    number of undamaged blocks evaluated."""
     tiny = 1e-300
     n_off = len(shift)
     n_seg = active.shape[2]
@@ -481,7 +481,8 @@ def stencil_select_kernel(U0, U1, shift, rise, E0, E1, L0, ncol, nx, ny, reach, 
             rj = r + rise[o]
             for b in range(n_seg):
                 moved = (T[r, b] + T[rj, b]) * il0
-                if damaged[o, r, b] == 0 and not full and moved < M[o, r, b]:
+                undamaged = damaged[o, r, b] == 0
+                if undamaged and not full and moved < M[o, r, b]:
                     active[o, r, b] = 0
                     continue
                 k0 = base + b * seg
@@ -517,12 +518,10 @@ def stencil_select_kernel(U0, U1, shift, rise, E0, E1, L0, ncol, nx, ny, reach, 
                 else:
                     margin = 0.75 * d
                 M[o, r, b] = margin - moved - slack
-                if near == 0 and damaged[o, r, b] == 0:
+                evaluated += undamaged
+                if near == 0 and undamaged:
                     active[o, r, b] = 0
-                    evaluated += 1
                     continue
-                if damaged[o, r, b] == 0:
-                    evaluated += 1
                 active[o, r, b] = 1
                 out = S[o, k0:k0 + m]
                 for c in range(m):

@@ -186,8 +186,8 @@ def test_the_skip_test_never_hides_a_block_that_leaves_its_interval():
     touches have moved too little since the reference field to take any of its bonds out
     of the elastic interval (stencil_select_kernel).  Under a slow drift that takes bonds
     past their strength one after another (the way an ADR run creeps), plus noise, every
-    step must give the bits of evaluating every block; and the test must have skipped
-    blocks, let blocks through that had been skipped, and reset its reference field.
+    step must give the bits of evaluating every block; and the selection must have
+    skipped blocks, made blocks active along the way, and reset its reference field.
     Every fifth step a few single points are kicked by 1 % of dx, past the matrix's
     elastic stretch on their own: a block sees such a kick only through the tile of the
     bond's far end, a row or more above its own."""
