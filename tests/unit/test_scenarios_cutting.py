@@ -81,6 +81,39 @@ def test_a_short_cut_pushes_the_tool_back_and_keeps_points_out_of_it():
     assert sim.loading.points_inside_tool(sim.state.u) == 0
 
 
+def _contact_pressure(case, share):
+    """The pressure (N/mm^2) the cut's tool puts on a lone workpiece point that lies a
+    share of r_sh off the middle of its rake face: force density x point volume over the
+    point's face area dx h."""
+    tool = build_cutting(case).loading.tool
+    nr, _ = tool.geometry.normals
+    face = tool.local[np.abs(tool.local @ nr) < 1e-9]
+    mid = face[np.argmin(np.abs(face @ tool.geometry.rake_dir - 0.5 * (face @ tool.geometry.rake_dir).max()))]
+    x = (mid + tool.tip - share * tool.r_sh * nr)[None, :]
+    force, scratch = np.zeros_like(x), np.zeros_like(x)
+    tool.apply(x, np.zeros_like(x), np.zeros_like(x), np.ones(1, bool), force, scratch)
+    return float(force[0] @ -nr) * case.dx
+
+
+def test_a_pressed_point_sinks_in_by_a_share_of_r_sh_set_by_neither_grid_nor_horizon():
+    """The contact constant follows the grid as its reach does (docs/model.md decision 8):
+    at a given pressure a point sits the same share of r_sh off the tool at horizon factor
+    3 and 4.5 on one grid, and on a grid twice as fine.  With c_sh from the run's horizon
+    (as before 2026-12-24) the 4.5 dx case would carry (3/4.5)^3 = 0.30 of the pressure, so
+    a fixed-horizon grid study pushed its points ever deeper into the tool.  At 3 dx c_sh is
+    the study's 0.1 x 9 E1 / (pi h delta^3)."""
+    base = dict(width=2.0, height=2.0, depth=0.3, cut_length=0.3, steps=30, substeps=1, relax_tolerance=0.0)
+    cases = [CuttingConfig(n=40, **base), CuttingConfig(n=40, horizon_factor=4.5, **base), CuttingConfig(n=80, **base)]
+    for share in (0.25, 0.5):
+        p = [_contact_pressure(c, share) for c in cases]
+        assert p[0] > 0
+        np.testing.assert_allclose(p[1:], p[0], rtol=1e-9)
+    case = cases[0]
+    E1 = case.material.build().E1
+    delta = case.horizon_factor * case.dx
+    assert build_cutting(case).loading.tool.c_sh == pytest.approx(0.1 * 9 * E1 / (np.pi * case.thickness * delta**3), rel=1e-14)
+
+
 def test_self_contact_is_a_force_term_of_the_cut_and_in_its_density():
     """--self-contact adds the short-range forces between the workpiece's own points as a
     term of the step loop, over the workpiece's points (each ply on its own), and the ADR

@@ -14,9 +14,12 @@ Forces on the tool, N for the lamina's thickness: F_c along the cutting directio
 normal to it (positive when the workpiece pushes the tool up, +y).
 
 Contact constants (decision, see docs/cutting.md): c_sh = contact_factor * c with c the
-bond-based micromodulus 9 E1 / (pi h delta^3) of the lamina's fibre modulus (the stiffest
+bond-based micromodulus 9 E1 / (pi h delta_c^3) of the lamina's fibre modulus (the stiffest
 direction, so that no orientation lets the workpiece sink into the tool), r_sh =
-contact_radius_factor * dx (the study's r_sh = dx).
+contact_radius_factor * dx (the study's r_sh = dx).  delta_c = 3 dx, the study's horizon on
+this grid, whatever the run's horizon: the contact's reach follows the grid, so its constant
+does too, and a point pressed on the tool sinks in by the same share of r_sh at any
+horizon factor (docs/model.md decision 8; equal to the study's c at horizon_factor = 3).
 """
 from __future__ import annotations
 
@@ -313,6 +316,9 @@ class CuttingLoading(Loading):
         }
 
 
+CONTACT_HORIZON_FACTOR = 3.0  # delta_c / dx of the contact constant (the study's horizon factor)
+
+
 def tool_start(cfg: CuttingConfig, geom: ToolGeometry) -> np.ndarray:
     """Where the sharp wedge's apex starts, mm: on the right face, as far below the cut
     line as the edge radius lifts the tool's lowest point above the apex, so that the
@@ -327,7 +333,7 @@ def build_cutting(cfg: CuttingConfig) -> Simulation:
     horizon = cfg.horizon_factor * dx
     body = rectangle(cfg.width, cfg.height, cfg.n, n_y, cfg.thickness, horizon, {"bottom": FIXED, "left": FIXED})
     E_contact = mat.E1 if mat.anisotropic else mat.E
-    c = bond_based_micromodulus(E_contact, cfg.thickness, horizon)
+    c = bond_based_micromodulus(E_contact, cfg.thickness, CONTACT_HORIZON_FACTOR * dx)
     r_sh = cfg.contact_radius_factor * dx
     geom = ToolGeometry(cfg.rake_deg, cfg.clearance_deg, cfg.edge_radius)
     tool = ToolContact(
