@@ -110,7 +110,8 @@ _MaterialOrLamina = Annotated[
 #: explicitly override it (docs/cutting.md, "Presets")
 STUDY_PRESET = {
     "tension": {"failure_law": "study", "bond_constants": "study"},
-    "cutting": {"failure_law": "study", "bond_constants": "study", "substeps": 1, "relax_tolerance": 0.0, "steps": 4000},
+    "cutting": {"failure_law": "study", "bond_constants": "study", "substeps": 1, "relax_tolerance": 0.0, "steps": 4000,
+                "contact_micromodulus": "horizon"},
 }
 
 
@@ -356,6 +357,10 @@ class CuttingConfig(_Common):
     cut_length: float = Field(3.0, gt=0, le=1e3, description="tool travel, mm")
     contact_factor: float = Field(0.1, gt=0, le=100, description="c_sh / c")
     contact_radius_factor: float = Field(1.0, gt=0, le=10, description="r_sh / dx", **_flag("contact-radius"))
+    contact_micromodulus: Literal["grid", "horizon"] = Field(
+        "grid", description="where c of c_sh = contact_factor x c is taken: at 3 dx, the study's horizon on the grid, so "
+        "that a pressed point sinks in by the same share of r_sh at any horizon factor ('grid'), or at the run's horizon, "
+        "as the study ('horizon'); the same at horizon_factor 3 (docs/model.md decision 8)")
     friction: float = Field(0.0, ge=0, le=2, description="Coulomb friction coefficient")
     self_contact: bool = Field(
         False, description="short-range forces between the workpiece's own points (Silling & Askari 2005), so broken "

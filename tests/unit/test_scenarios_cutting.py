@@ -112,6 +112,11 @@ def test_a_pressed_point_sinks_in_by_a_share_of_r_sh_set_by_neither_grid_nor_hor
     E1 = case.material.build().E1
     delta = case.horizon_factor * case.dx
     assert build_cutting(case).loading.tool.c_sh == pytest.approx(0.1 * 9 * E1 / (np.pi * case.thickness * delta**3), rel=1e-14)
+    # the study preset keeps the study's c_sh = 0.1 c at the run's horizon (its 4 dx sweep)
+    study = CuttingConfig(n=40, horizon_factor=4.5, preset="study", **base)
+    assert study.contact_micromodulus == "horizon"
+    delta = 4.5 * study.dx
+    assert build_cutting(study).loading.tool.c_sh == pytest.approx(0.1 * 9 * E1 / (np.pi * study.thickness * delta**3), rel=1e-14)
 
 
 def test_self_contact_is_a_force_term_of_the_cut_and_in_its_density():

@@ -20,6 +20,7 @@ contact_radius_factor * dx (the study's r_sh = dx).  delta_c = 3 dx, the study's
 this grid, whatever the run's horizon: the contact's reach follows the grid, so its constant
 does too, and a point pressed on the tool sinks in by the same share of r_sh at any
 horizon factor (docs/model.md decision 8; equal to the study's c at horizon_factor = 3).
+``contact_micromodulus = "horizon"`` (set by the study preset) takes delta_c = delta, the study's.
 """
 from __future__ import annotations
 
@@ -333,7 +334,7 @@ def build_cutting(cfg: CuttingConfig) -> Simulation:
     horizon = cfg.horizon_factor * dx
     body = rectangle(cfg.width, cfg.height, cfg.n, n_y, cfg.thickness, horizon, {"bottom": FIXED, "left": FIXED})
     E_contact = mat.E1 if mat.anisotropic else mat.E
-    c = bond_based_micromodulus(E_contact, cfg.thickness, CONTACT_HORIZON_FACTOR * dx)
+    c = bond_based_micromodulus(E_contact, cfg.thickness, CONTACT_HORIZON_FACTOR * dx if cfg.contact_micromodulus == "grid" else horizon)
     r_sh = cfg.contact_radius_factor * dx
     geom = ToolGeometry(cfg.rake_deg, cfg.clearance_deg, cfg.edge_radius)
     tool = ToolContact(
