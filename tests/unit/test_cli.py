@@ -95,7 +95,7 @@ def test_malformed_toml_file(tmp_path, blob):
 FLAGS = {
     "tension": ["--nx", "--ny", "--width", "--length", "--hole-diameter", "--grip-displacement", "--grip", "--increments"],
     "cut": ["--n", "--depth", "--rake", "--clearance", "--edge-radius", "--cut-length", "--contact-factor",
-            "--contact-radius", "--friction", "--vtu-frames"],
+            "--contact-radius", "--contact-micromodulus", "--friction", "--vtu-frames"],
     "common": ["--fiber-angle", "--horizon-factor", "--tolerance", "--thickness", "--steps", "--bond-constants",
                "--solver", "--material", "--checkpoint-every"],
 }
@@ -105,6 +105,7 @@ FIELD_OF = {
     "--grip-displacement": "grip_displacement", "--grip": "grip", "--increments": "increments", "--n": "n",
     "--depth": "depth", "--rake": "rake_deg", "--clearance": "clearance_deg", "--edge-radius": "edge_radius",
     "--cut-length": "cut_length", "--contact-factor": "contact_factor", "--contact-radius": "contact_radius_factor",
+    "--contact-micromodulus": "contact_micromodulus",
     "--friction": "friction", "--vtu-frames": "output.vtu_frames", "--fiber-angle": "fiber_angle_deg",
     "--horizon-factor": "horizon_factor", "--tolerance": "tolerance_deg", "--thickness": "thickness", "--steps": "steps",
     "--bond-constants": "bond_constants", "--solver": "solver", "--material": "material.kind",
@@ -125,7 +126,7 @@ def _same(value, text):
 
 
 flag_values = st.one_of(st.integers(-10, 500).map(str), st.floats(-100, 500).map(repr),
-                        st.sampled_from(["abc", "", "1e400", "-0", "inf", "clamped", "adr", "isotropic", "study", "3", "0.5"]))
+                        st.sampled_from(["abc", "", "1e400", "-0", "inf", "clamped", "adr", "isotropic", "study", "grid", "3", "0.5"]))
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -194,6 +195,18 @@ def test_flags_reach_the_config_that_runs(tmp_path):
     (cfg,) = ran
     assert (cfg.nx, cfg.ny, cfg.fiber_angle_deg, cfg.bond_constants, cfg.material.kind, cfg.output.checkpoint_every,
             cfg.failure) == (30, 60, 45.0, "study", "isotropic", 7, False)
+
+
+def test_the_contact_micromodulus_flag_and_the_study_preset(tmp_path):
+    """--contact-micromodulus reaches its field, the study preset sets the study's rule
+    (c at the run's horizon, docs/model.md decision 8), and a flag given beside the preset
+    wins over it."""
+    got = []
+    for extra in ([], ["--preset", "study"], ["--preset", "study", "--contact-micromodulus", "grid"], ["--contact-micromodulus", "horizon"]):
+        rc, err, ran = _main(["cut", "--n", "40", *extra, "--out", str(tmp_path / f"o{len(got)}")])
+        assert rc == 0, err
+        got.append(ran[0].contact_micromodulus)
+    assert got == ["grid", "horizon", "grid", "horizon"]
 
 
 def test_stiffness_command_prints_the_report(capsys):
