@@ -335,6 +335,38 @@ def sweep_figures(out: Path, table: dict) -> list[Path]:
     return pics
 
 
+def grid_study_figure(path, rows: list[dict], horizon_mm: float, width_mm: float, thickness_mm: float = 1.0) -> Path:
+    """A grid study at one horizon: the mean cutting and thrust forces (bars: the 95 %
+    half-width of each mean) against the points per horizon m = delta / dx, one line per
+    fibre angle, with the grid (n points along the workpiece's width, n = m W / delta)
+    on the top axis. ``rows``: one dict per run with ``fiber_angle_deg``,
+    ``points_per_horizon`` and summary.json's ``mean_*_force_N`` and ``*_force_ci95_N``."""
+    plt = _pyplot()
+    path = Path(path)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    angles = sorted({r["fiber_angle_deg"] for r in rows})
+    markers = "osD^v<>p"
+    for ax, (key, err, label) in zip(axes, (("mean_cutting_force_N", "cutting_force_ci95_N", "cutting force $F_c$"),
+                                            ("mean_thrust_force_N", "thrust_force_ci95_N", "thrust force $F_t$"))):
+        for k, angle in enumerate(angles):
+            mine = sorted((r for r in rows if r["fiber_angle_deg"] == angle), key=lambda r: r["points_per_horizon"])
+            m = [r["points_per_horizon"] for r in mine]
+            f = [r[key] for r in mine]
+            e = [0.0 if r.get(err) is None else r[err] for r in mine]
+            ax.errorbar(m, f, yerr=e, marker=markers[k % len(markers)], capsize=3, lw=1, label=f"{angle:g} deg")
+        ax.set_xlabel(r"points per horizon $m = \delta / \Delta x$")
+        ax.set_ylabel(f"steady-window mean force (N, for h = {thickness_mm:g} mm)")
+        ax.set_ylim(bottom=min(0.0, ax.get_ylim()[0]))  # from zero: a step reads at its true size
+        ax.set_title(f"{label} at a fixed horizon of {horizon_mm:g} mm\n(bars: 95 % of each mean)", fontsize=10)
+        ax.grid(alpha=0.3)
+        top = ax.secondary_xaxis("top", functions=(lambda m: m * width_mm / horizon_mm, lambda n: n * horizon_mm / width_mm))
+        top.set_xlabel("n (points along the width)", fontsize=9)
+    axes[0].legend(title="fibre angle", fontsize=8)
+    fig.tight_layout()
+    _save(fig, path)
+    return path
+
+
 def layup_sweep_figures(out: Path, table: dict) -> list[Path]:
     """A layup sweep: mean forces (bars: 95 % of each mean) and the damage and
     delamination depths, one group of bars per layup."""

@@ -169,3 +169,23 @@ def test_forces_png_of_the_study_loading_draws_every_step(tmp_path, caught):
     pics = plots.force_figures(tmp_path, h, {"steady_window_mm": [0.75, 1.5], "mean_cutting_force_N": 40.0}, case)
     assert [p.name for p in pics] == ["forces.png"]
     _check_size(pics[0], caught[0])
+
+
+def test_grid_study_figure_draws_one_line_per_angle_in_the_order_of_m(tmp_path, caught, monkeypatch):
+    rows = [{"fiber_angle_deg": a, "points_per_horizon": m, "mean_cutting_force_N": f, "cutting_force_ci95_N": 0.1 * f,
+             "mean_thrust_force_N": 0.5 * f, "thrust_force_ci95_N": None}
+            for a, m, f in ((90, 6.0, 4.66), (90, 3.0, 6.41), (45, 4.5, 2.90), (90, 4.5, 4.69), (45, 3.0, 4.93))]
+    drawn = []
+    real = plots._pyplot().Axes.errorbar
+
+    def errorbar(ax, x, y, yerr=None, **kw):
+        drawn.append((kw.get("label"), list(x), list(y), list(yerr)))
+        return real(ax, x, y, yerr=yerr, **kw)
+
+    monkeypatch.setattr(plots._pyplot().Axes, "errorbar", errorbar)
+    p = plots.grid_study_figure(tmp_path / "grid.png", rows, horizon_mm=0.24, width_mm=8.0)
+    _check_size(p, caught[0])
+    # F_c panel first, then F_t; angles ascending; each line sorted by m
+    assert [d[0] for d in drawn] == ["45 deg", "90 deg", "45 deg", "90 deg"]
+    assert drawn[1][1:] == ([3.0, 4.5, 6.0], [6.41, 4.69, 4.66], [pytest.approx(0.641), pytest.approx(0.469), pytest.approx(0.466)])
+    assert drawn[3][2:] == ([3.205, 2.345, 2.33], [0.0, 0.0, 0.0])  # no ci95 given: no bar
