@@ -8,9 +8,10 @@ Every run must have the same horizon and differ from the others only in the grid
 horizon factor (m = delta / dx, so that delta stays fixed) and the fibre angle; anything else
 is refused, naming the field.  A fixed-horizon series is made with
 
-    perilam cut --n N --fiber-angle T --horizon-factor M    (M = delta N / W, W = 8 mm)
+    perilam cut --n N --fiber-angle T --horizon 0.24        (m = delta / dx = 0.24 N / 8 mm)
 
-e.g. delta = 0.24 mm: n = 100 / 120 / 150 / 200 at m = 3 / 3.6 / 4.5 / 6 (docs/cutting.md,
+or, the same runs, ``--horizon-factor M`` with M = delta N / W (W = 8 mm, the default width):
+at delta = 0.24 mm, n = 100 / 120 / 150 / 200 at m = 3 / 3.6 / 4.5 / 6 (docs/cutting.md,
 "What is not reached yet").  Per angle the table gives each run's steady-window means and
 their 95 % half-widths, the change of F_c from the previous grid and whether that change
 lies inside both runs' intervals, the equilibrium imbalance, the points left inside the
@@ -37,7 +38,7 @@ DOC = ROOT / "docs" / "fixed_horizon.md"
 FIGURE = ROOT / "docs" / "validation" / "cutting" / "fixed_horizon_forces.png"
 #: the fields a grid study may change between its runs (the default schedule scales steps
 #: and substeps with n); every other input that both runs record must agree
-VARIED = {"n", "horizon_factor", "fiber_angle_deg", "steps", "substeps", "output"}
+VARIED = {"n", "horizon_factor", "horizon", "fiber_angle_deg", "steps", "substeps", "output"}
 #: what the code did before a field existed, for the page's notes
 BEFORE = {"contact_micromodulus": "before commit c369e97 the code had one rule, the grid's from e6e2931 on and the "
                                   "horizon's before it; at m = 3 the two are the same bits (docs/model.md, decision 8)"}
@@ -77,7 +78,7 @@ def check_same_study(rows: list[dict]) -> tuple[float, list[str]]:
                 unrecorded.add(key)
             elif first["config"][key] != r["config"][key]:
                 raise SystemExit(f"{key}: {r['run']} has {r['config'][key]!r}, {first['run']} {first['config'][key]!r}; "
-                                 "only n, horizon_factor and fiber_angle_deg may differ")
+                                 "only n, horizon_factor (or horizon) and fiber_angle_deg may differ")
     notes = []
     for key in sorted(unrecorded):
         without = sorted({f"{r['fiber_angle_deg']:g} deg n = {r['n']} ({r['commit']})" for r in rows if key not in r["config"]})
@@ -126,8 +127,8 @@ def main(argv=None) -> int:
         "# The cut at a fixed horizon",
         "",
         f"Written by `docs/fixed_horizon.py` from {len(rows)} finished runs at a horizon of {delta:g} mm "
-        f"(`perilam cut --n N --fiber-angle T --horizon-factor M`, M = {delta:g} N / {width:g} mm; every other input "
-        "the predictive default). What the series says is in docs/cutting.md, \"What is not reached yet\".",
+        f"(`perilam cut --n N --fiber-angle T --horizon {delta:g}`, or the same runs with `--horizon-factor M`, "
+        f"M = {delta:g} N / {width:g} mm; every other input the predictive default). What the series says is in docs/cutting.md, \"What is not reached yet\".",
         "",
         "Change of F_c: from the previous grid of the same angle. Inside both intervals: that change is no larger than "
         "either run's 95 % half-width of its mean (batch means over the steady window). Cut layer left behind: the share "

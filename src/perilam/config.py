@@ -115,7 +115,50 @@ STUDY_PRESET = {
 }
 
 
+#: the horizon factors m = delta / dx a run may have
+HORIZON_FACTOR_RANGE = (1.0, 8.0)
+
+
 class _Common(_Strict):
+    @model_validator(mode="before")
+    @classmethod
+    def _horizon_in_mm(cls, data):
+        """``horizon`` (mm) sets horizon_factor = horizon / dx on the run's grid (``_spacing``).
+        The factor is rounded to 1e-9, so that a horizon that is a decimal number of grid
+        spacings (0.24 mm at dx = 8/150 mm: 4.5) gives that number and not its round-off
+        neighbour: the family reaches to (m + 1/2) dx, and a bond at exactly that lattice
+        distance (at m = 4.5: |(3, 4)| = 5) would be in or out with the last bit."""
+        if not isinstance(data, dict) or data.get("horizon") is None:
+            return data
+        h, dx = data["horizon"], cls._spacing(data)
+        if dx is None or isinstance(h, bool) or not isinstance(h, (int, float)) or not math.isfinite(h) or h <= 0:
+            return data  # the fields' own validation names what is wrong
+        m = round(h / dx, 9)
+        lo, hi = HORIZON_FACTOR_RANGE
+        if not lo <= m <= hi:
+            raise ValueError(f"horizon: {h:g} mm is {m:.4g} grid spacings (dx = {dx:.4g} mm); on this grid it must be in "
+                             f"[{lo:g}, {hi:g}] dx = [{lo * dx:.4g}, {hi * dx:.4g}] mm")
+        given = data.get("horizon_factor")
+        if given is None:
+            return {**data, "horizon_factor": m}
+        if isinstance(given, bool) or not isinstance(given, (int, float)) or abs(given - m) > 1e-9 * m:
+            raise ValueError(f"horizon: {h:g} mm sets horizon_factor = {m:g} on this grid (dx = {dx:.4g} mm); give either "
+                             f"horizon or horizon_factor, got horizon_factor = {given!r}")
+        return data  # both, and they agree (a run's config.json carries both): the given factor stays
+
+    @classmethod
+    def _spacing(cls, data: dict) -> float | None:
+        """The grid spacing dx (mm) the input ``data`` gives (the fields' defaults where it
+        gives none), or None where its numbers are not valid (their own validation says so)."""
+        raise NotImplementedError
+
+    @classmethod
+    def _ratio(cls, data: dict, length: str, count: str) -> float | None:
+        a, k = (data.get(f, cls.model_fields[f].default) for f in (length, count))
+        if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0 for v in (a, k)):
+            return None
+        return a / k
+
     @model_validator(mode="before")
     @classmethod
     def _preset(cls, data):
@@ -141,7 +184,11 @@ class _Common(_Strict):
     thickness: float = Field(1.0, gt=0, le=1e3, description="lamina (or whole laminate) thickness h, mm")
     ply_thickness: list[float] | None = Field(
         None, description="thickness of each ply from the top, mm (default: thickness split equally); must add up to thickness")
-    horizon_factor: float = Field(3.0, ge=1.0, le=8.0, description="horizon delta / grid spacing dx")
+    horizon_factor: float = Field(3.0, ge=HORIZON_FACTOR_RANGE[0], le=HORIZON_FACTOR_RANGE[1],
+                                  description="horizon delta / grid spacing dx")
+    horizon: float | None = Field(
+        None, gt=0, le=1e3, description="horizon delta, mm: sets horizon_factor = delta / dx on the run's grid, so that a grid "
+        "study can hold the horizon (not with a different horizon_factor; default: horizon_factor x dx)")
     tolerance_deg: float = Field(5.0, gt=0, lt=45, description="fibre/matrix bond angle tolerance, deg (< 45 so that no bond is both)",
                                  **_flag("tolerance"))
     surface_correction: bool = Field(True, description="surface correction of the bond constants")
@@ -264,6 +311,10 @@ class TensionConfig(_Common):
     def dx(self) -> float:
         """Grid spacing, mm."""
         return self.width / self.nx
+
+    @classmethod
+    def _spacing(cls, data: dict) -> float | None:
+        return cls._ratio(data, "width", "nx")
 
     @model_validator(mode="after")
     def _geometry(self):
@@ -446,6 +497,10 @@ class CuttingConfig(_Common):
     def dx(self) -> float:
         """Grid spacing, mm."""
         return self.width / self.n
+
+    @classmethod
+    def _spacing(cls, data: dict) -> float | None:
+        return cls._ratio(data, "width", "n")
 
     @property
     def cut_line(self) -> float:

@@ -96,7 +96,7 @@ FLAGS = {
     "tension": ["--nx", "--ny", "--width", "--length", "--hole-diameter", "--grip-displacement", "--grip", "--increments"],
     "cut": ["--n", "--depth", "--rake", "--clearance", "--edge-radius", "--cut-length", "--contact-factor",
             "--contact-radius", "--contact-micromodulus", "--friction", "--vtu-frames"],
-    "common": ["--fiber-angle", "--horizon-factor", "--tolerance", "--thickness", "--steps", "--bond-constants",
+    "common": ["--fiber-angle", "--horizon-factor", "--horizon", "--tolerance", "--thickness", "--steps", "--bond-constants",
                "--solver", "--material", "--checkpoint-every"],
 }
 #: the config field each flag sets (a flag that lands in the wrong field fails test_cli_flags)
@@ -107,7 +107,7 @@ FIELD_OF = {
     "--cut-length": "cut_length", "--contact-factor": "contact_factor", "--contact-radius": "contact_radius_factor",
     "--contact-micromodulus": "contact_micromodulus",
     "--friction": "friction", "--vtu-frames": "output.vtu_frames", "--fiber-angle": "fiber_angle_deg",
-    "--horizon-factor": "horizon_factor", "--tolerance": "tolerance_deg", "--thickness": "thickness", "--steps": "steps",
+    "--horizon-factor": "horizon_factor", "--horizon": "horizon", "--tolerance": "tolerance_deg", "--thickness": "thickness", "--steps": "steps",
     "--bond-constants": "bond_constants", "--solver": "solver", "--material": "material.kind",
     "--checkpoint-every": "output.checkpoint_every",
 }
@@ -158,6 +158,8 @@ CASES = [
     (["tension", "--hole-diameter", "60"], "hole_diameter", "inside the"),
     (["tension", "--nx", "20", "--ny", "41"], "ny", "square"),
     (["tension", "--horizon-factor", "0.5"], "horizon_factor", "[1, 8]"),
+    (["cut", "--n", "150", "--horizon", "0.5"], "horizon", "must be in [1, 8] dx = [0.05333, 0.4267] mm"),
+    (["cut", "--n", "150", "--horizon", "0.24", "--horizon-factor", "3"], "horizon", "give either horizon or horizon_factor"),
     (["tension", "--tolerance", "45"], "tolerance_deg", "(0, 45)"),
     (["tension", "--fiber-angle", "10", "--tolerance", "1"], "fiber_angle_deg", "no fibre"),
     (["tension", "--grip-displacement", "0"], "grip_displacement", "non-zero"),
@@ -207,6 +209,24 @@ def test_the_contact_micromodulus_flag_and_the_study_preset(tmp_path):
         assert rc == 0, err
         got.append(ran[0].contact_micromodulus)
     assert got == ["grid", "horizon", "grid", "horizon"]
+
+
+def test_a_horizon_in_mm_holds_the_horizon_across_grids(tmp_path):
+    """--horizon 0.24 sets m = delta / dx on each grid: exactly the horizon factors a
+    fixed-horizon grid study gives by hand (docs/fixed_horizon.md: 3 / 3.6 / 4.5 / 6 at
+    n = 100 / 120 / 150 / 200), so the same config and the same run; a consistent
+    horizon_factor beside it (as in a run's config.json) is accepted."""
+    for n, m in ((100, "3"), (120, "3.6"), (150, "4.5"), (200, "6")):
+        rc, err, ran = _main(["cut", "--n", str(n), "--fiber-angle", "45", "--horizon", "0.24", "--out", str(tmp_path / f"h{n}")])
+        assert rc == 0, err
+        rc, err, by_hand = _main(["cut", "--n", str(n), "--fiber-angle", "45", "--horizon-factor", m, "--out", str(tmp_path / f"m{n}")])
+        assert rc == 0, err
+        assert ran[0].horizon_factor == float(m)  # to the bit: the family is the same
+        assert ran[0].model_dump() == {**by_hand[0].model_dump(), "horizon": 0.24}
+        assert config.parse(ran[0].model_dump()) == ran[0]
+    rc, err, ran = _main(["tension", "--nx", "100", "--ny", "200", "--horizon", "1.5", "--out", str(tmp_path / "t")])
+    assert rc == 0, err
+    assert ran[0].horizon_factor == 3.0 and ran[0].horizon_factor * ran[0].dx == pytest.approx(1.5, rel=1e-15)
 
 
 def test_stiffness_command_prints_the_report(capsys):
