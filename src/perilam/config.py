@@ -10,7 +10,7 @@ import dataclasses
 import math
 import tomllib
 from pathlib import Path
-from typing import Annotated, Literal, Union
+from typing import Annotated, ClassVar, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator, model_serializer, model_validator
 
@@ -119,20 +119,29 @@ STUDY_PRESET = {
 HORIZON_FACTOR_RANGE = (1.0, 8.0)
 
 
+def _positive_numbers(*values) -> bool:
+    """All values are finite numbers > 0 (not bools): what a before-validator needs before it
+    derives a setting from them; otherwise it leaves the input to the fields' own validation,
+    which names what is wrong."""
+    return all(not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in values)
+
+
 class _Common(_Strict):
     @model_validator(mode="before")
     @classmethod
     def _horizon_in_mm(cls, data):
-        """``horizon`` (mm) sets horizon_factor = horizon / dx on the run's grid (``_spacing``).
+        """``horizon`` (mm) sets horizon_factor = horizon / dx on the run's grid (dx = width /
+        the field ``GRID_COUNT`` names).
         The factor is rounded to 1e-9, so that a horizon that is a decimal number of grid
         spacings (0.24 mm at dx = 8/150 mm: 4.5) gives that number and not its round-off
         neighbour: the family reaches to (m + 1/2) dx, and a bond at exactly that lattice
         distance (at m = 4.5: |(3, 4)| = 5) would be in or out with the last bit."""
         if not isinstance(data, dict) or data.get("horizon") is None:
             return data
-        h, dx = data["horizon"], cls._spacing(data)
-        if dx is None or isinstance(h, bool) or not isinstance(h, (int, float)) or not math.isfinite(h) or h <= 0:
+        h, width, count = data["horizon"], *(data.get(k, cls.model_fields[k].default) for k in ("width", cls.GRID_COUNT))
+        if not _positive_numbers(h, width, count):
             return data  # the fields' own validation names what is wrong
+        dx = width / count
         m = round(h / dx, 9)
         lo, hi = HORIZON_FACTOR_RANGE
         if not lo <= m <= hi:
@@ -146,18 +155,13 @@ class _Common(_Strict):
                              f"horizon or horizon_factor, got horizon_factor = {given!r}")
         return data  # both, and they agree (a run's config.json carries both): the given factor stays
 
-    @classmethod
-    def _spacing(cls, data: dict) -> float | None:
-        """The grid spacing dx (mm) the input ``data`` gives (the fields' defaults where it
-        gives none), or None where its numbers are not valid (their own validation says so)."""
-        raise NotImplementedError
+    #: the field that counts the grid points along the width: dx = width / that count
+    GRID_COUNT: ClassVar[str]
 
-    @classmethod
-    def _ratio(cls, data: dict, length: str, count: str) -> float | None:
-        a, k = (data.get(f, cls.model_fields[f].default) for f in (length, count))
-        if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0 for v in (a, k)):
-            return None
-        return a / k
+    @property
+    def dx(self) -> float:
+        """Grid spacing, mm."""
+        return self.width / getattr(self, self.GRID_COUNT)
 
     @model_validator(mode="before")
     @classmethod
@@ -277,6 +281,7 @@ class TensionConfig(_Common):
     """Open-hole tension (frame: x in [0, width], y in [0, length]; load along +y)."""
 
     scenario: Literal["tension"] = "tension"
+    GRID_COUNT: ClassVar[str] = "nx"
     width: float = Field(50.0, gt=0, le=1e4, description="W, mm")
     length: float = Field(100.0, gt=0, le=1e4, description="L, mm")
     nx: int = Field(150, ge=4, le=4000, description="grid points along x")
@@ -307,14 +312,6 @@ class TensionConfig(_Common):
                 data = {**data, "increments": min(50, steps) if failure else 1}
         return data
 
-    @property
-    def dx(self) -> float:
-        """Grid spacing, mm."""
-        return self.width / self.nx
-
-    @classmethod
-    def _spacing(cls, data: dict) -> float | None:
-        return cls._ratio(data, "width", "nx")
 
     @model_validator(mode="after")
     def _geometry(self):
@@ -381,8 +378,7 @@ def default_schedule(width, height, n, cut_length, contact_radius_factor=1.0) ->
 
     On the default 8 x 8 mm workpiece with its 3 mm travel: 100 x 3000 up to n = 100,
     100 x 4500 at n = 150, 100 x 6000 at n = 200, 113 x 9000 at n = 300."""
-    numbers = (width, height, n, cut_length, contact_radius_factor)
-    if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0 for v in numbers):
+    if not _positive_numbers(width, height, n, cut_length, contact_radius_factor):
         return INCREMENTS_DEFAULT, SUBSTEPS_DEFAULT  # the fields' own validation names what is wrong
     dx = width / n
     across = max(float(n), height / dx)
@@ -398,6 +394,7 @@ class CuttingConfig(_Common):
     tool from the right face moving in -x)."""
 
     scenario: Literal["cutting"] = "cutting"
+    GRID_COUNT: ClassVar[str] = "n"
     width: float = Field(8.0, gt=0, le=1e3, description="workpiece length along x, mm")
     height: float = Field(8.0, gt=0, le=1e3, description="workpiece height along y, mm")
     n: int = Field(300, ge=10, le=4000, description="grid points along x (the workpiece length)")
@@ -483,8 +480,7 @@ class CuttingConfig(_Common):
         f = data["increment_dx"]
         width, n, travel = (data.get(k, cls.model_fields[k].default) for k in ("width", "n", "cut_length"))
         sub = cls._grid_schedule(data)[1] if data.get("substeps") is None else data["substeps"]
-        numbers = (f, width, n, travel, sub)
-        if any(isinstance(v, bool) or not isinstance(v, (int, float)) or v <= 0 for v in numbers) or not isinstance(sub, int):
+        if not _positive_numbers(f, width, n, travel, sub) or not isinstance(sub, int):
             return data  # the fields' own validation names what is wrong
         # 1e-9: a travel that is a whole number of f dx (in round-off) is not one increment more
         steps = max(math.ceil(travel / (f * width / n) - 1e-9), 1) * sub
@@ -493,14 +489,6 @@ class CuttingConfig(_Common):
                              f"got steps = {data['steps']}")
         return {**data, "steps": steps, "substeps": sub}
 
-    @property
-    def dx(self) -> float:
-        """Grid spacing, mm."""
-        return self.width / self.n
-
-    @classmethod
-    def _spacing(cls, data: dict) -> float | None:
-        return cls._ratio(data, "width", "n")
 
     @property
     def cut_line(self) -> float:

@@ -177,6 +177,8 @@ CASES = [
     # a tool increment beyond the contact radius (docs/cutting.md "Step cap and increment on fine grids")
     (["cut", "--n", "300", "--steps", "300000", "--substeps", "3000"], "steps", "must be <= the contact radius"),
     (["cut", "--increment-dx", "1.5"], "steps", "increment_dx <= 1, or cut_length <="),
+    # a derived setting leaves a non-finite input to its field's own rule (no traceback)
+    (["cut", "--cut-length", "inf", "--increment-dx", "0.5"], "cut_length", "finite number"),
 ]
 
 
