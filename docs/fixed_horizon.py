@@ -3,7 +3,9 @@ and docs/validation/cutting/fixed_horizon_forces.png.
 
     .venv/bin/python docs/fixed_horizon.py RUN_DIR [RUN_DIR ...] [--doc PATH] [--figure PATH]
 
-Each RUN_DIR is a finished `perilam cut` (summary.json, config.json and its frame series).
+Each RUN_DIR is a relaxed `perilam cut` (summary.json, config.json, increments.csv and its frame
+series); runs stopped before their last increment get a table of their own, against the next
+coarser finished grid over the same tool travel.
 Every run must have the same horizon and differ from the others only in the grid (`n`), the
 horizon factor (m = delta / dx, so that delta stays fixed) and the fibre angle; anything else
 is refused, naming the field.  A fixed-horizon series is made with
@@ -32,6 +34,8 @@ sys.path.insert(0, str(ROOT / "docs"))
 
 from chip_path import chip_path  # noqa: E402
 
+from perilam.job import read_summary  # noqa: E402
+from perilam.output import read_csv  # noqa: E402
 from perilam.plots import grid_study_figure  # noqa: E402
 
 DOC = ROOT / "docs" / "fixed_horizon.md"
@@ -45,19 +49,31 @@ BEFORE = {"contact_micromodulus": "before commit c369e97 the code had one rule, 
 
 
 def read_run(run: Path) -> dict:
-    summary = json.loads((run / "summary.json").read_text())
+    """One run's row: summary.json's figures, its config as written (config.json, so that a
+    field newer than the run shows as absent) and its increments.csv; a finished run also
+    gets the share of its cut layer left behind (docs/chip_path.py)."""
+    summary = read_summary(run)
     cfg = json.loads((run / "config.json").read_text())
-    if summary.get("scenario") != "cutting" or not summary.get("completed"):
-        raise SystemExit(f"{run}: not a finished cut (summary.json scenario {summary.get('scenario')!r}, "
-                         f"completed {summary.get('completed')!r})")
+    if summary.get("scenario") != "cutting" or cfg.get("substeps") == 1:
+        raise SystemExit(f"{run}: not a relaxed cut (scenario {summary.get('scenario')!r}, substeps {cfg.get('substeps')!r})")
     row = {k: summary.get(k) for k in ("fiber_angle_deg", "mean_cutting_force_N", "cutting_force_ci95_N", "mean_thrust_force_N",
                                         "thrust_force_ci95_N", "equilibrium_imbalance", "points_inside_tool", "steps",
-                                        "damage_depth_mm", "wall_time_s", "horizon_mm", "dx_mm")}
+                                        "damage_depth_mm", "wall_time_s", "horizon_mm", "dx_mm", "steady_samples",
+                                        "steady_window_mm", "tool_increments", "completed")}
     row.update(run=str(run), n=cfg["n"], points_per_horizon=cfg["horizon_factor"], config=cfg,
                commit=summary["provenance"].get("git_commit", "?")[:7],
-               relaxed=f"{summary.get('converged_increments')} of {summary.get('tool_increments')}")
-    row["left_behind"] = chip_path(run)["share_behind"]
+               met_both=f"{summary.get('converged_increments')} of {summary.get('tool_increments')}",
+               increments=read_csv(run / "increments.csv"))
+    row["left_behind"] = chip_path(run)["share_behind"] if row["completed"] else None
     return row
+
+
+def mean_over_travel(row: dict, lo: float, hi: float) -> float:
+    """Mean relaxed F_c of a run's increments whose tool travel lies in [lo, hi] mm."""
+    inc = row["increments"]
+    t = inc["tool_travel_mm"]
+    keep = (t >= lo - 1e-9) & (t <= hi + 1e-9)
+    return float(inc["cutting_force_N"][keep].mean())
 
 
 def check_same_study(rows: list[dict]) -> tuple[float, list[str]]:
@@ -69,7 +85,7 @@ def check_same_study(rows: list[dict]) -> tuple[float, list[str]]:
     for r in rows[1:]:
         if abs(r["horizon_mm"] - first["horizon_mm"]) > 1e-9 * first["horizon_mm"]:
             raise SystemExit(f"horizon_mm: {r['run']} has {r['horizon_mm']:g} mm, {first['run']} {first['horizon_mm']:g} mm; "
-                             "a fixed-horizon study scales --horizon-factor with --n")
+                             "a fixed-horizon study gives each grid the same --horizon (mm)")
     for r in rows:
         for key in sorted(set(first["config"]) | set(r["config"])):
             if key in VARIED:
@@ -102,10 +118,37 @@ def table(rows: list[dict]) -> list[str]:
                 inside = "yes" if step <= ci and step <= prev["cutting_force_ci95_N"] else "no"
             lines.append(f"| {angle:g} | {r['n']} | {r['points_per_horizon']:g} | {r['dx_mm']:.4f} | {fc:.2f} +- {ci:.2f} | {change} | "
                          f"{inside} | {r['mean_thrust_force_N']:.2f} +- {r['thrust_force_ci95_N']:.2f} | "
-                         f"{r['equilibrium_imbalance']:.3f} | {r['relaxed']} | {r['points_inside_tool']} | "
+                         f"{r['equilibrium_imbalance']:.3f} | {r['met_both']} | {r['points_inside_tool']} | "
                          f"{100 * r['left_behind']:.0f} % | {r['damage_depth_mm']:.2f} | {r['steps']} | {r['wall_time_s']:.0f} | "
                          f"{r['commit']} |")
             prev = r
+    return lines
+
+
+def unfinished_table(rows: list[dict], finished: list[dict]) -> list[str]:
+    """Runs stopped before their last increment (resumable with `perilam resume`): how far
+    each got, the mean of the part of its steady window it reached (summary.json), and the
+    finished run of the next coarser grid of its angle over the same tool travel."""
+    lines = ["| angle (deg) | n | m | increments reached | window increments reached | F_c over them (N) | range (N) | "
+             "next coarser grid over the same travel (N) | change | points inside the tool | increments at the step cap | "
+             "steps | commit |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(rows, key=lambda r: (r["fiber_angle_deg"], r["points_per_horizon"])):
+        inc = r["increments"]
+        lo, hi = r["steady_window_mm"][0], float(inc["tool_travel_mm"][-1])
+        window = inc["cutting_force_N"][inc["steady_window"] > 0]
+        coarser = [f for f in finished if f["fiber_angle_deg"] == r["fiber_angle_deg"] and f["points_per_horizon"] < r["points_per_horizon"]]
+        ref, change = "-", "-"
+        if coarser and r["cutting_force_ci95_N"] is not None:  # too few window samples for batch means: no comparison
+            f = max(coarser, key=lambda f: f["points_per_horizon"])
+            base = mean_over_travel(f, lo, hi)
+            ref = f"{base:.2f} (n = {f['n']}, {lo:g}-{hi:g} mm)"
+            change = f"{100 * (r['mean_cutting_force_N'] / base - 1):+.0f} %"
+        mean = "-" if not r["steady_samples"] else f"{r['mean_cutting_force_N']:.2f}" + (
+            f" +- {r['cutting_force_ci95_N']:.2f}" if r["cutting_force_ci95_N"] is not None else " (no ci95: too few samples)")
+        span = f"{window.min():.2f}-{window.max():.2f}" if len(window) else "-"
+        lines.append(f"| {r['fiber_angle_deg']:g} | {r['n']} | {r['points_per_horizon']:g} | {len(inc['increment'])} of "
+                     f"{r['tool_increments']} | {r['steady_samples']} | {mean} | {span} | {ref} | {change} | "
+                     f"{r['points_inside_tool']} | {int(inc['capped'].sum())} | {r['steps']} | {r['commit']} |")
     return lines
 
 
@@ -115,8 +158,12 @@ def main(argv=None) -> int:
     ap.add_argument("--doc", type=Path, default=DOC)
     ap.add_argument("--figure", type=Path, default=FIGURE)
     a = ap.parse_args(argv)
-    rows = [read_run(r) for r in a.runs]
-    delta, notes = check_same_study(rows)
+    every = [read_run(r) for r in a.runs]
+    delta, notes = check_same_study(every)
+    rows = [r for r in every if r["completed"]]
+    stopped = [r for r in every if not r["completed"]]
+    if not rows:
+        raise SystemExit("runs: none of them is finished; the table and figure need finished runs")
     width = rows[0]["config"]["width"]
     grid_study_figure(a.figure, rows, horizon_mm=delta, width_mm=width, thickness_mm=rows[0]["config"]["thickness"])
     try:
@@ -126,7 +173,7 @@ def main(argv=None) -> int:
     text = [
         "# The cut at a fixed horizon",
         "",
-        f"Written by `docs/fixed_horizon.py` from {len(rows)} finished runs at a horizon of {delta:g} mm "
+        f"Written by `docs/fixed_horizon.py` from {len(rows)} finished runs (and {len(stopped)} not finished) at a horizon of {delta:g} mm "
         f"(`perilam cut --n N --fiber-angle T --horizon {delta:g}`, or the same runs with `--horizon-factor M`, "
         f"M = {delta:g} N / {width:g} mm; every other input the predictive default). What the series says is in docs/cutting.md, \"What is not reached yet\".",
         "",
@@ -140,6 +187,10 @@ def main(argv=None) -> int:
         "",
         *[f"- {n}" for n in notes],
         "" if notes else None,
+        *(["## Not finished", "", "Stopped before their last increment; `perilam resume RUN_DIR` continues them. Not in "
+           "the table above nor in the figure. Change: the mean over the window increments reached against the next "
+           "coarser finished grid's mean over the same tool travel (their increments.csv).", "",
+           *unfinished_table(stopped, rows), ""] if stopped else []),
         f"![F_c and F_t against the points per horizon]({shown})",
         "",
     ]
