@@ -278,6 +278,56 @@ def contact_kernel(x, u, v, u_ref, use_ref, active, tip, tool_d, grid_origin, ce
         out[k, 1] = f1
 
 
+#: the parts of the tool's surface a contact force is booked to (``face_of``), in the
+#: order of ``face_totals``'s rows and of the ``<face>_cutting_force_N`` columns
+TOOL_FACES = ("rake", "edge", "clearance")
+
+
+@njit(cache=True)
+def face_of(p0, p1, wedge):
+    """The part of the tool's surface nearest the point p (tool frame): 0 the rake face,
+    1 the edge, 2 the clearance face.  On the wedge eroded by the edge radius (``wedge`` as
+    in ``penetration``): a point inside it goes to the nearer face (as ``penetration``
+    pushes it out); outside, to the face whose ray is nearer, and to the edge where the
+    nearest point is the eroded apex itself, i.e. where q.r <= 0 and q.c <= 0 (the cone
+    between the two faces' outward normals: the edge's arc for r_e > 0, the apex of a
+    sharp tool, whose nearest tool points round it off over r_sh)."""
+    ax, ay, nrx, nry, ncx, ncy, rx, ry, cx, cy = wedge[0], wedge[1], wedge[2], wedge[3], wedge[4], wedge[5], wedge[6], wedge[7], wedge[8], wedge[9]
+    q0 = p0 - ax
+    q1 = p1 - ay
+    dr = q0 * nrx + q1 * nry
+    dc = q0 * ncx + q1 * ncy
+    if dr >= 0.0 and dc >= 0.0:
+        return 0 if dr < dc else 2
+    tr = q0 * rx + q1 * ry
+    tc = q0 * cx + q1 * cy
+    if tr <= 0.0 and tc <= 0.0:
+        return 1
+    tr = max(tr, 0.0)
+    tc = max(tc, 0.0)
+    wr = (q0 - tr * rx) ** 2 + (q1 - tr * ry) ** 2
+    wc = (q0 - tc * cx) ** 2 + (q1 - tc * cy) ** 2
+    return 0 if wr <= wc else 2
+
+
+@njit(cache=True)
+def face_totals(x, u, tip, out, volumes, wedge):
+    """(3, 2) force on the tool from each part of its surface (rows as TOOL_FACES), N: minus
+    the per-point contact force densities ``out`` of ``contact_kernel`` times the points'
+    volumes, each point booked to the face nearest its current position (``face_of``).
+    The three rows add up to the tool force (to round-off: a different order of sums)."""
+    tot = np.zeros((3, 2))
+    for k in range(out.shape[0]):
+        a = out[k, 0]
+        b = out[k, 1]
+        if a == 0.0 and b == 0.0:
+            continue
+        f = face_of(x[k, 0] + u[k, 0] - tip[0], x[k, 1] + u[k, 1] - tip[1], wedge)
+        tot[f, 0] -= a * volumes[k]
+        tot[f, 1] -= b * volumes[k]
+    return tot
+
+
 @njit(cache=True)
 def contact_totals(out):
     """(sum_x, sum_y, sum of squares) of the per-point contact force densities, in point
@@ -348,6 +398,12 @@ class ToolContact:
             self.r_sh, self.c_sh, self.vol, self.mu, self.slip, self.wedge, force, scratch,
         )
         return scratch
+
+    def face_forces(self, x, u, out, volumes) -> np.ndarray:
+        """(3, 2) force on the tool, N, from its rake face, edge and clearance face
+        (TOOL_FACES, ``face_totals``), of the contact forces ``out`` that ``apply`` returned
+        for the positions x + u with the tool where it is now."""
+        return face_totals(x, u, self.tip, out, volumes, self.wedge)
 
     def world_points(self) -> np.ndarray:
         return self.local + self.tip

@@ -165,3 +165,46 @@ def test_the_tool_force_is_continuous_across_its_face(along):
         forces.append(f[0].copy())
     c_sh_v = 1.0e6 * dx**2
     assert np.linalg.norm(forces[1] - forces[0]) < 1e-5 * c_sh_v
+
+
+@pytest.mark.parametrize("r_e", [0.0, 0.05])
+def test_each_contact_force_is_booked_to_the_part_of_the_tool_nearest_its_point(r_e):
+    """``face_forces`` splits the tool force over the rake face, the edge and the clearance
+    face: a point beside a face far from the edge goes to that face, one in the cone
+    between the two outward normals below the edge goes to the edge, one inside the tool
+    to the face it is pushed out through; and the three parts of a cloud of points add up
+    to the tool force (minus the contact forces on the points, times their volume)."""
+    from perilam.contact import TOOL_FACES, face_of
+
+    dx = 0.02
+    g = ToolGeometry(25.0, 20.0, r_e)
+    tool = ToolContact(g, dx=dx, thickness=1.0, r_sh=dx, c_sh=1.0e6, rake_length=0.6, clearance_length=0.4)
+    nr, nc = g.normals
+    apex = g.eroded_apex(r_e)
+    down = -(nr + nc) / np.linalg.norm(nr + nc)  # outward, the middle of the edge's cone
+    cases = [
+        (0.4 * g.rake_dir - 0.5 * dx * nr, "rake"),
+        (0.3 * g.clearance_dir - 0.5 * dx * nc, "clearance"),
+        (apex + (r_e + 0.5 * dx) * down, "edge"),
+        (0.4 * g.rake_dir + 0.05 * nr, "rake"),  # inside, nearer the rake face
+        (0.3 * g.clearance_dir + 0.02 * nc, "clearance"),
+    ]
+    for p, face in cases:
+        assert TOOL_FACES[face_of(p[0], p[1], tool.wedge)] == face, (p, face)
+    rng = np.random.default_rng(3)
+    x = apex + rng.uniform(-0.1, 0.4, size=(400, 2))
+    vol = np.full(len(x), dx * dx)
+    force, out = np.zeros_like(x), np.zeros_like(x)
+    tool.apply(x, np.zeros_like(x), np.zeros_like(x), np.ones(len(x), bool), force, out)
+    split = tool.face_forces(x, np.zeros_like(x), out, vol)
+    assert np.count_nonzero(np.abs(out).sum(axis=1)) > 50
+    assert np.all(np.abs(split).sum(axis=1) > 0)  # every part carries some of it
+    np.testing.assert_allclose(split.sum(axis=0), -out.sum(axis=0) * dx * dx, rtol=1e-12)
+    # a point beside the rake face only: all of its force on the rake face, pressing the
+    # tool inwards (the tool's surface points are not placed symmetrically about every
+    # point, so the force need not lie along the normal)
+    p = (0.4 * g.rake_dir - 0.5 * dx * nr)[None, :]
+    tool.apply(p, np.zeros_like(p), np.zeros_like(p), np.ones(1, bool), np.zeros_like(p), out[:1])
+    one = tool.face_forces(p, np.zeros_like(p), out[:1], vol[:1])
+    assert np.all(one[1:] == 0.0) and one[0] @ nr > 0.9 * np.linalg.norm(one[0])
+    np.testing.assert_array_equal(one[0], -out[0] * vol[0])

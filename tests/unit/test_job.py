@@ -100,8 +100,9 @@ def test_preflight_refuses_an_angle_without_fibre_bonds():
 def test_a_cut_writes_one_row_per_increment_and_its_window_gives_the_summarys_means(tmp_path):
     """increments.csv holds the last state of every tool increment (the samples of the
     statistics): as many rows as increments, the steps they used adding up to the run's,
-    the rows the cap ended matching the increments that did not meet the tests, and the
-    steady-window rows averaging to summary.json's mean forces."""
+    the rows the cap ended matching the increments that did not meet the tests, the
+    steady-window rows averaging to summary.json's mean forces, and the forces on the
+    tool's three faces adding up to the tool force."""
     cfg = config.parse(dict(scenario="cutting", n=40, cut_length=0.4, steps=240, substeps=24, fiber_angle_deg=90, output=OUT))
     res = perilam.run(cfg, out=tmp_path)
     s = res.summary
@@ -113,6 +114,12 @@ def test_a_cut_writes_one_row_per_increment_and_its_window_gives_the_summarys_me
     assert int(w.sum()) == s["steady_samples"] > 0
     assert t["cutting_force_N"][w].mean() == pytest.approx(s["mean_cutting_force_N"], rel=1e-12)
     assert t["thrust_force_N"][w].mean() == pytest.approx(s["mean_thrust_force_N"], rel=1e-12)
+    # the tool force split over its rake face, edge and clearance face adds up to it, row
+    # by row and in the window's means (a sum in another order: round-off)
+    for k in ("cutting_force_N", "thrust_force_N"):
+        parts = sum(t[f"{f}_{k}"] for f in ("rake", "edge", "clearance"))
+        np.testing.assert_allclose(parts, t[k], rtol=0, atol=1e-9 * np.abs(t[k]).max())
+        assert sum(s["tool_faces"][f][k] for f in s["tool_faces"]) == pytest.approx(s[f"mean_{k}"], rel=1e-9)
 
 
 def test_the_progress_bar_counts_relaxed_increments_and_else_steps(capsys):

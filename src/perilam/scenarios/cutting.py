@@ -28,7 +28,7 @@ import numpy as np
 
 from ..body import FIXED, MATERIAL, rectangle
 from ..config import CuttingConfig
-from ..contact import ToolContact, ToolGeometry, bond_based_micromodulus
+from ..contact import TOOL_FACES, ToolContact, ToolGeometry, bond_based_micromodulus
 from ..increments import Increments, increment_ends
 from ..frames import cutting_phi
 from ..forces import BondForce, ContactForce
@@ -54,6 +54,11 @@ class CuttingLoading(Loading):
     the tool's force term, whose total is the tool force of every step."""
 
     columns = ["step", "tool_travel_mm", "cutting_force_N", "thrust_force_N", "reaction_x_N", "reaction_y_N", "broken_bonds", "residual", "relaxed"]
+    #: the tool force split over the parts of its surface (contact.face_of), on the last
+    #: row of each relaxed increment (empty on the others, and with the study's loading,
+    #: where every step is a sample and the split would cost a pass over the points each)
+    face_columns = [f"{f}_{k}" for f in TOOL_FACES for k in ("cutting_force_N", "thrust_force_N")]
+    columns = columns + face_columns
 
     def __init__(self, case: CuttingConfig, body, tool: ToolContact, contact: ContactForce, interlayer=None):
         self.case, self.body, self.tool, self.contact = case, body, tool, contact
@@ -62,6 +67,7 @@ class CuttingLoading(Loading):
         self.free[body.region == MATERIAL] = True
         self.active = body.region == MATERIAL
         self.fixed = np.flatnonzero(body.region == FIXED)
+        self.volumes = body.point_volumes
         self.n_plies = body.n_plies
         if self.n_plies > 1:  # a laminate: each ply's share of the tool force is a column too
             self.columns = self.columns + [f"ply{p}_{k}" for p in range(self.n_plies) for k in ("cutting_force_N", "thrust_force_N")]
@@ -113,8 +119,13 @@ class CuttingLoading(Loading):
         # the state's net load on the body, tool against fixture (None without a tool load)
         imb = float(np.hypot(f_tool[0] - react[0], f_tool[1] - react[1])) / F if F > 0 else None
         relaxed, _ = self.inc.relaxed(state.force, self.contact.load_norm, imb)
+        faces = {}
+        if relaxed and self.case.substeps > 1:  # a relaxed increment's state: where on the tool its force acts
+            split = self.tool.face_forces(self.contact.x, state.u, self.contact.scratch, self.volumes)
+            faces = {c: split.flat[i] for i, c in enumerate(self.face_columns)}
         return dict(
             **plies,
+            **faces,
             step=n,
             tool_travel_mm=self.travel(),
             cutting_force_N=f_tool[0],
@@ -165,6 +176,7 @@ class CuttingLoading(Loading):
         win = self.steady_window(hist)[r]
         cols = ["step", "tool_travel_mm", "cutting_force_N", "thrust_force_N", "reaction_x_N", "reaction_y_N", "broken_bonds", "residual"]
         cols += [c for c in self.columns if c.startswith("ply")]  # a laminate's forces per ply
+        cols += self.face_columns
         return {"increment": np.arange(1, len(r) + 1), **{k: np.asarray(hist[k])[r] for k in cols},
                 "steps_used": ends["steps_used"], "capped": ends["capped"].astype(np.int64), "steady_window": win.astype(np.int64)}
 
@@ -289,10 +301,21 @@ class CuttingLoading(Loading):
             "tool_points": int(len(self.tool.local)),
             "contact_c_sh_N_per_mm6": float(self.tool.c_sh),
             "contact_r_sh_mm": float(self.tool.r_sh),
+            "tool_faces": self.face_summary(hist, win),
             **self.energy_summary(sim, hist),
             **({"self_contact": t.describe() for t in sim.terms if t.name == "self_contact"}),
             **self.laminate_summary(sim, hist, win, fields, travel),
         }
+
+    def face_summary(self, hist, win) -> dict | None:
+        """The steady window's mean tool force on each part of the tool's surface
+        (contact.face_of), N: {face: {"cutting_force_N", "thrust_force_N"}}, the three
+        adding up to the mean tool force.  None without a window, with the study's loading
+        (no split recorded), or where part of the window has none (a run resumed from a
+        checkpoint written before the split was recorded)."""
+        if not win.any() or any(np.isnan(hist[c][win]).any() for c in self.face_columns):
+            return None
+        return {f: {k: float(np.mean(hist[f"{f}_{k}"][win])) for k in ("cutting_force_N", "thrust_force_N")} for f in TOOL_FACES}
 
     def tool_work(self, hist) -> float:
         """The work of the reported cutting force over the tool's travel, N mm: the
@@ -327,20 +350,27 @@ def tool_start(cfg: CuttingConfig, geom: ToolGeometry) -> np.ndarray:
     return np.array([cfg.width, cfg.cut_line - geom.lift])
 
 
+def build_tool(cfg: CuttingConfig, mat=None) -> ToolContact:
+    """The run's rigid tool and its contact constants (module docstring), at the origin."""
+    mat = cfg.material.build() if mat is None else mat
+    dx = cfg.dx
+    E_contact = mat.E1 if mat.anisotropic else mat.E
+    c = bond_based_micromodulus(E_contact, cfg.thickness, CONTACT_HORIZON_FACTOR * dx if cfg.contact_micromodulus == "grid" else cfg.horizon_factor * dx)
+    geom = ToolGeometry(cfg.rake_deg, cfg.clearance_deg, cfg.edge_radius)
+    return ToolContact(
+        geom, dx, cfg.thickness, cfg.contact_radius_factor * dx, cfg.contact_factor * c,
+        rake_length=cfg.depth + max(1.0, cfg.cut_length), clearance_length=1.0, mu=cfg.friction,
+    )
+
+
 def build_cutting(cfg: CuttingConfig) -> Simulation:
     mat = cfg.material.build()
     dx = cfg.dx
     n_y = int(round(cfg.height / dx))
     horizon = cfg.horizon_factor * dx
     body = rectangle(cfg.width, cfg.height, cfg.n, n_y, cfg.thickness, horizon, {"bottom": FIXED, "left": FIXED})
-    E_contact = mat.E1 if mat.anisotropic else mat.E
-    c = bond_based_micromodulus(E_contact, cfg.thickness, CONTACT_HORIZON_FACTOR * dx if cfg.contact_micromodulus == "grid" else horizon)
-    r_sh = cfg.contact_radius_factor * dx
-    geom = ToolGeometry(cfg.rake_deg, cfg.clearance_deg, cfg.edge_radius)
-    tool = ToolContact(
-        geom, dx, cfg.thickness, r_sh, cfg.contact_factor * c,
-        rake_length=cfg.depth + max(1.0, cfg.cut_length), clearance_length=1.0, mu=cfg.friction,
-    )
+    tool = build_tool(cfg, mat)
+    geom, r_sh = tool.geometry, tool.r_sh
     # leave out material above the cut line under the tool's start position (+ r_sh)
     start = tool_start(cfg, geom)
     d = geom.distance_outside(body.x - start)
