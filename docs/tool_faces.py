@@ -74,8 +74,11 @@ def final_split(run: Path) -> dict:
     wrote = np.array([inc["cutting_force_N"][-1], inc["thrust_force_N"][-1]])
     err = float(np.abs(total - wrote).max() / max(np.abs(wrote).max(), 1e-12))
     if err > CHECK_RTOL:
+        why = ("its last increment ended at the step cap, so the state was still moving when fields.npz was written"
+               if int(inc["capped"][-1]) else "fields.npz is not that state, or the run's tool is not the one of this code "
+               "(the tool's start changed in commit 297295a for an edge radius)")
         raise SystemExit(f"{run}: the final state's tool force {total} is not the one increments.csv has for it {wrote} "
-                         f"(relative {err:.2e} > {CHECK_RTOL:g}): fields.npz is not that state")
+                         f"(relative {err:.2e} > {CHECK_RTOL:g}): {why}")
     return {"split": split, "total": total, "check": err, "cfg": cfg, "incr": len(inc["increment"])}
 
 
@@ -84,22 +87,23 @@ def fmt(v: float) -> str:
 
 
 def table(runs: list[Path]) -> str:
-    head = ("| angle (deg) | n | m | state | F_c (N) | rake F_c | edge F_c | clearance F_c | F_t (N) | rake F_t | edge F_t | "
-            "clearance F_t | check |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    head = ("| run | angle (deg) | n | m | r_e (mm) | state | F_c (N) | rake F_c | edge F_c | clearance F_c | F_t (N) | rake F_t | edge F_t | "
+            "clearance F_t | check |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
     for run in runs:
         s = read_summary(run)
         fin = final_split(run)
         cfg = fin["cfg"]
-        key = (cfg.fiber_angle_deg, cfg.n, cfg.horizon_factor)
+        key = (cfg.fiber_angle_deg, cfg.edge_radius, cfg.n, cfg.horizon_factor, run.name)
         m = f"{cfg.horizon_factor:g}"
+        lead = f"| {run.name} | {cfg.fiber_angle_deg:g} | {cfg.n} | {m} | {cfg.edge_radius:g} |"
         sp = fin["split"]
-        rows.append((key, f"| {cfg.fiber_angle_deg:g} | {cfg.n} | {m} | final (increment {fin['incr']}) | {fmt(fin['total'][0])} | "
+        rows.append((key, f"{lead} final (increment {fin['incr']}) | {fmt(fin['total'][0])} | "
                     + " | ".join(fmt(sp[i, 0]) for i in range(3)) + f" | {fmt(fin['total'][1])} | "
                     + " | ".join(fmt(sp[i, 1]) for i in range(3)) + f" | {fin['check']:.0e} |"))
         tf = s.get("tool_faces")
         if tf:
-            rows.append((key, f"| {cfg.fiber_angle_deg:g} | {cfg.n} | {m} | window mean | {fmt(s['mean_cutting_force_N'])} | "
+            rows.append((key, f"{lead} window mean | {fmt(s['mean_cutting_force_N'])} | "
                         + " | ".join(fmt(tf[f]["cutting_force_N"]) for f in TOOL_FACES) + f" | {fmt(s['mean_thrust_force_N'])} | "
                         + " | ".join(fmt(tf[f]["thrust_force_N"]) for f in TOOL_FACES) + " | - |"))
     rows.sort(key=lambda r: r[0])

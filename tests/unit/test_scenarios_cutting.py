@@ -168,3 +168,18 @@ def test_fictitious_density_keeps_the_adr_step_stable_at_every_fibre_angle():
         lo = eigsh(op, k=1, which="SA", return_eigenvectors=False, tol=1e-6, maxiter=20_000)[0]
         assert 0.0 < lo and hi <= 4.0, (angle, lo, hi)
         assert sim.internal.broken_bonds() == 0  # the probe displacements broke nothing (any law)
+
+
+@pytest.mark.parametrize("kw", [dict(), dict(edge_radius=0.05, friction=0.3, horizon_factor=4.0), dict(contact_micromodulus="horizon", horizon_factor=4.0)])
+def test_build_tool_gives_the_tool_a_run_cuts_with(kw):
+    """``build_tool`` (what docs/tool_faces.py re-evaluates a finished run's contact with)
+    is the tool of ``build_cutting``: the same contact points, constants and wedge, and
+    the tool at its start position there is the run's."""
+    from perilam.scenarios.cutting import build_tool, tool_start
+
+    case = small_case(**kw)
+    sim = build_cutting(case)
+    run_tool, tool = sim.loading.tool, build_tool(case)
+    np.testing.assert_array_equal(tool.local, run_tool.local)
+    assert (tool.c_sh, tool.r_sh, tool.mu, tool.vol, tool.wedge) == (run_tool.c_sh, run_tool.r_sh, run_tool.mu, run_tool.vol, run_tool.wedge)
+    np.testing.assert_array_equal(tool_start(case, tool.geometry), sim.loading.start_tip)
