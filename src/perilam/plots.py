@@ -361,8 +361,10 @@ def grid_study_figure(path, rows: list[dict], horizon_mm: float, width_mm: float
         ax.grid(alpha=0.3)
         top = ax.secondary_xaxis("top", functions=(lambda m: m * width_mm / horizon_mm, lambda n: n * horizon_mm / width_mm))
         top.set_xlabel("n (points along the width)", fontsize=9)
-    axes[0].legend(title="fibre angle", fontsize=8)
-    fig.tight_layout()
+    # below both plots: inside either one it hides points, whichever corner it takes
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, title="fibre angle", fontsize=8, loc="lower center", ncol=max(len(angles), 1))
+    fig.tight_layout(rect=(0.0, 0.1, 1.0, 1.0))
     _save(fig, path)
     return path
 
