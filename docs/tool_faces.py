@@ -1,6 +1,6 @@
 """Where on the tool does the force of a finished cut act?  Writes docs/tool_faces.md.
 
-    .venv/bin/python docs/tool_faces.py RUN_DIR [RUN_DIR ...] [--doc PATH]
+    .venv/bin/python docs/tool_faces.py RUN_DIR [RUN_DIR ...] [--doc PATH] [--figure PATH]
 
 Each RUN_DIR is a relaxed `perilam cut` (config.json, summary.json, increments.csv and
 fields.npz).  The tool force is split over the three parts of the tool's surface that
@@ -19,7 +19,9 @@ tool, which its contact points round off over r_sh = dx) and the clearance face.
   force that scatters along the cut (its increments' spread is the run's std), so the
   final split says where the force acts, not its window mean.
 
-docs/cutting.md ("Where on the tool the force acts") reads the table.  Not part of
+The runs with a window split are drawn in docs/validation/cutting/tool_faces.png
+(``plots.tool_faces_figure``).  docs/cutting.md ("Where on the tool the force acts") reads
+the table.  Not part of
 ``make validation``: it reads runs of 5-120 minutes.
 """
 from __future__ import annotations
@@ -38,9 +40,11 @@ from perilam import config  # noqa: E402
 from perilam.contact import TOOL_FACES  # noqa: E402
 from perilam.job import read_summary  # noqa: E402
 from perilam.output import read_csv  # noqa: E402
+from perilam.plots import tool_faces_figure  # noqa: E402
 from perilam.scenarios.cutting import build_tool, tool_start  # noqa: E402
 
 DOC = ROOT / "docs" / "tool_faces.md"
+FIGURE = ROOT / "docs" / "validation" / "cutting" / "tool_faces.png"
 #: the largest relative difference between the final state's re-evaluated tool force and
 #: the one the run wrote for it.  The check is of the reconstruction: the tool where the
 #: run left it, with the run's contact constants.  fields.npz holds the displacements
@@ -86,10 +90,11 @@ def fmt(v: float) -> str:
     return f"{v:.2f}"
 
 
-def table(runs: list[Path]) -> str:
+def table(runs: list[Path]) -> tuple[str, list[dict]]:
+    """The page's table, and the figure's rows (the runs with a window split)."""
     head = ("| run | angle (deg) | n | m | r_e (mm) | state | F_c (N) | rake F_c | edge F_c | clearance F_c | F_t (N) | rake F_t | edge F_t | "
             "clearance F_t | check |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    rows = []
+    rows, bars = [], []
     for run in runs:
         s = read_summary(run)
         fin = final_split(run)
@@ -106,15 +111,21 @@ def table(runs: list[Path]) -> str:
             rows.append((key, f"{lead} window mean | {fmt(s['mean_cutting_force_N'])} | "
                         + " | ".join(fmt(tf[f]["cutting_force_N"]) for f in TOOL_FACES) + f" | {fmt(s['mean_thrust_force_N'])} | "
                         + " | ".join(fmt(tf[f]["thrust_force_N"]) for f in TOOL_FACES) + " | - |"))
+            label = f"{cfg.fiber_angle_deg:g} deg, n = {cfg.n}" + (f"\nr_e = {cfg.edge_radius:g} mm" if cfg.edge_radius else "\nsharp")
+            bars.append((key, {"label": label, "total": (s["mean_cutting_force_N"], s["mean_thrust_force_N"]),
+                               "faces": {f: (tf[f]["cutting_force_N"], tf[f]["thrust_force_N"]) for f in TOOL_FACES}}))
     rows.sort(key=lambda r: r[0])
-    return head + "\n" + "\n".join(r for _, r in rows)
+    bars.sort(key=lambda r: r[0])
+    return head + "\n" + "\n".join(r for _, r in rows), [b for _, b in bars]
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("runs", nargs="+", type=Path)
     ap.add_argument("--doc", type=Path, default=DOC)
+    ap.add_argument("--figure", type=Path, default=FIGURE)
     a = ap.parse_args(argv)
+    tab, bars = table(a.runs)
     text = (
         "# Where on the tool the force acts\n\n"
         f"Written by `docs/tool_faces.py` from {len(a.runs)} finished runs. The tool force on its rake face, its edge "
@@ -127,8 +138,12 @@ def main(argv=None) -> int:
         "- **window mean**: the steady window's means, recorded per increment by the runs made since the split exists "
         "(summary.json `tool_faces`).\n\n"
         "What the table says is in docs/cutting.md, \"Where on the tool the force acts\".\n\n"
-        + table(a.runs) + "\n"
+        + tab + "\n"
     )
+    if bars:
+        tool_faces_figure(a.figure, bars)
+        rel = Path("validation/cutting") / a.figure.name if a.figure.parent == FIGURE.parent else a.figure
+        text += f"\n![The window means by part of the tool]({rel})\n"
     a.doc.write_text(text)
     print(text)
     return 0

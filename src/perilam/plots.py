@@ -369,6 +369,34 @@ def grid_study_figure(path, rows: list[dict], horizon_mm: float, width_mm: float
     return path
 
 
+def tool_faces_figure(path, rows: list[dict], thickness_mm: float = 1.0) -> Path:
+    """Where on the tool a cut's force acts: for each run, the cutting and thrust forces on
+    the tool's rake face, edge and clearance face (grouped bars, N) and the tool force they
+    add up to (a black bar). ``rows``: one dict per run with ``label``, ``faces``
+    ({face: (F_c, F_t)}, the faces of ``contact.TOOL_FACES``) and ``total`` ((F_c, F_t))."""
+    from .contact import TOOL_FACES
+
+    plt = _pyplot()
+    path = Path(path)
+    fig, axes = plt.subplots(1, 2, figsize=(max(6.0, 1.1 * len(rows) + 3.0) * 2, 4.2))
+    at = np.arange(len(rows), dtype=float)
+    w = 0.2
+    for i, (ax, name) in enumerate(zip(axes, ("cutting force $F_c$", "thrust force $F_t$"))):
+        for j, face in enumerate(TOOL_FACES):
+            ax.bar(at + (j - 1.5) * w, [r["faces"][face][i] for r in rows], w, label=face)
+        ax.bar(at + 1.5 * w, [r["total"][i] for r in rows], w, color="k", label="tool force (their sum)")
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.set_xticks(at, [r["label"] for r in rows], fontsize=8)
+        ax.set_ylabel(f"force on the tool (N, for h = {thickness_mm:g} mm)")
+        ax.set_title(f"{name} by part of the tool's surface", fontsize=10)
+        ax.grid(alpha=0.3, axis="y")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=len(labels))
+    fig.tight_layout(rect=(0.0, 0.08, 1.0, 1.0))
+    _save(fig, path)
+    return path
+
+
 def layup_sweep_figures(out: Path, table: dict) -> list[Path]:
     """A layup sweep: mean forces (bars: 95 % of each mean) and the damage and
     delamination depths, one group of bars per layup."""

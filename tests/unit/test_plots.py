@@ -189,3 +189,22 @@ def test_grid_study_figure_draws_one_line_per_angle_in_the_order_of_m(tmp_path, 
     assert [d[0] for d in drawn] == ["45 deg", "90 deg", "45 deg", "90 deg"]
     assert drawn[1][1:] == ([3.0, 4.5, 6.0], [6.41, 4.69, 4.66], [pytest.approx(0.641), pytest.approx(0.469), pytest.approx(0.466)])
     assert drawn[3][2:] == ([3.205, 2.345, 2.33], [0.0, 0.0, 0.0])  # no ci95 given: no bar
+
+
+def test_tool_faces_figure_draws_each_face_and_their_sum_per_run(tmp_path, caught, monkeypatch):
+    rows = [{"label": "90 deg, n = 100", "faces": {"rake": (0.0, 0.0), "edge": (6.91, 2.83), "clearance": (-0.49, 1.73)}, "total": (6.42, 4.56)},
+            {"label": "135 deg, n = 150", "faces": {"rake": (1.1, -0.8), "edge": (4.66, 2.07), "clearance": (-0.39, 1.54)}, "total": (5.37, 2.81)}]
+    drawn = []
+    real = plots._pyplot().Axes.bar
+
+    def bar(ax, x, height, *a, **kw):
+        drawn.append((kw.get("label"), list(height)))
+        return real(ax, x, height, *a, **kw)
+
+    monkeypatch.setattr(plots._pyplot().Axes, "bar", bar)
+    p = plots.tool_faces_figure(tmp_path / "faces.png", rows)
+    _check_size(p, caught[0])
+    # F_c panel, then F_t: the three faces in TOOL_FACES order, then the sum, one bar per run
+    assert [d[0] for d in drawn] == ["rake", "edge", "clearance", "tool force (their sum)"] * 2
+    assert drawn[1][1] == [6.91, 4.66] and drawn[3][1] == [6.42, 5.37]
+    assert drawn[6][1] == [1.73, 1.54] and drawn[7][1] == [4.56, 2.81]

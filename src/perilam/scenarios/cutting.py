@@ -55,7 +55,7 @@ class CuttingLoading(Loading):
 
     columns = ["step", "tool_travel_mm", "cutting_force_N", "thrust_force_N", "reaction_x_N", "reaction_y_N", "broken_bonds", "residual", "relaxed"]
     #: the tool force split over the parts of its surface (contact.face_of), on the last
-    #: row of each relaxed increment (empty on the others, and with the study's loading,
+    #: row of each increment of a relaxed cut (empty on the others, and with the study's loading,
     #: where every step is a sample and the split would cost a pass over the points each)
     face_columns = [f"{f}_{k}" for f in TOOL_FACES for k in ("cutting_force_N", "thrust_force_N")]
     columns = columns + face_columns
@@ -120,7 +120,7 @@ class CuttingLoading(Loading):
         imb = float(np.hypot(f_tool[0] - react[0], f_tool[1] - react[1])) / F if F > 0 else None
         relaxed, _ = self.inc.relaxed(state.force, self.contact.load_norm, imb)
         faces = {}
-        if relaxed and self.case.substeps > 1:  # a relaxed increment's state: where on the tool its force acts
+        if relaxed and self.case.substeps > 1:  # an increment's last state (a sample): where on the tool its force acts
             split = self.tool.face_forces(self.contact.x, state.u, self.contact.scratch, self.volumes)
             faces = {c: split.flat[i] for i, c in enumerate(self.face_columns)}
         return dict(
