@@ -111,7 +111,7 @@ def table(runs: list[Path]) -> tuple[str, list[dict]]:
             rows.append((key, f"{lead} window mean | {fmt(s['mean_cutting_force_N'])} | "
                         + " | ".join(fmt(tf[f]["cutting_force_N"]) for f in TOOL_FACES) + f" | {fmt(s['mean_thrust_force_N'])} | "
                         + " | ".join(fmt(tf[f]["thrust_force_N"]) for f in TOOL_FACES) + " | - |"))
-            label = f"{cfg.fiber_angle_deg:g} deg, n = {cfg.n}" + (f"\nr_e = {cfg.edge_radius:g} mm" if cfg.edge_radius else "\nsharp")
+            label = f"{cfg.fiber_angle_deg:g} deg\nn = {cfg.n}" + (f"\nr_e = {cfg.edge_radius:g} mm" if cfg.edge_radius else "\nsharp")
             bars.append((key, {"label": label, "total": (s["mean_cutting_force_N"], s["mean_thrust_force_N"]),
                                "faces": {f: (tf[f]["cutting_force_N"], tf[f]["thrust_force_N"]) for f in TOOL_FACES}}))
     rows.sort(key=lambda r: r[0])

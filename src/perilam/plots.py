@@ -378,7 +378,7 @@ def tool_faces_figure(path, rows: list[dict], thickness_mm: float = 1.0) -> Path
 
     plt = _pyplot()
     path = Path(path)
-    fig, axes = plt.subplots(1, 2, figsize=(max(6.0, 1.1 * len(rows) + 3.0) * 2, 4.2))
+    fig, axes = plt.subplots(2, 1, figsize=(max(6.0, 1.1 * len(rows) + 2.0), 7.5), sharex=True)
     at = np.arange(len(rows), dtype=float)
     w = 0.2
     for i, (ax, name) in enumerate(zip(axes, ("cutting force $F_c$", "thrust force $F_t$"))):
@@ -392,7 +392,7 @@ def tool_faces_figure(path, rows: list[dict], thickness_mm: float = 1.0) -> Path
         ax.grid(alpha=0.3, axis="y")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=len(labels))
-    fig.tight_layout(rect=(0.0, 0.08, 1.0, 1.0))
+    fig.tight_layout(rect=(0.0, 0.05, 1.0, 1.0))
     _save(fig, path)
     return path
 
