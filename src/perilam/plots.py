@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .contact import TOOL_FACES
 from .increments import increment_ends
 from .output import atomic_path
 
@@ -374,8 +375,6 @@ def tool_faces_figure(path, rows: list[dict], thickness_mm: float = 1.0) -> Path
     the tool's rake face, edge and clearance face (grouped bars, N) and the tool force they
     add up to (a black bar). ``rows``: one dict per run with ``label``, ``faces``
     ({face: (F_c, F_t)}, the faces of ``contact.TOOL_FACES``) and ``total`` ((F_c, F_t))."""
-    from .contact import TOOL_FACES
-
     plt = _pyplot()
     path = Path(path)
     fig, axes = plt.subplots(2, 1, figsize=(max(6.0, 1.1 * len(rows) + 2.0), 7.5), sharex=True)
