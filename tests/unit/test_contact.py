@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from perilam.contact import ToolContact, ToolGeometry
+from perilam.contact import TOOL_FACES, ToolContact, ToolGeometry, face_of
 
 
 @pytest.mark.parametrize("r_e", [0.0, 0.05])
@@ -174,8 +174,6 @@ def test_each_contact_force_is_booked_to_the_part_of_the_tool_nearest_its_point(
     between the two outward normals below the edge goes to the edge, one inside the tool
     to the face it is pushed out through; and the three parts of a cloud of points add up
     to the tool force (minus the contact forces on the points, times their volume)."""
-    from perilam.contact import TOOL_FACES, face_of
-
     dx = 0.02
     g = ToolGeometry(25.0, 20.0, r_e)
     tool = ToolContact(g, dx=dx, thickness=1.0, r_sh=dx, c_sh=1.0e6, rake_length=0.6, clearance_length=0.4)

@@ -4,7 +4,7 @@ import pytest
 from perilam.body import FIXED, MATERIAL
 from perilam.family import FIBRE
 from perilam.config import CuttingConfig
-from perilam.scenarios.cutting import build_cutting, cutting_phi
+from perilam.scenarios.cutting import build_cutting, build_tool, cutting_phi, tool_start
 
 
 def small_case(**kw):
@@ -175,8 +175,6 @@ def test_build_tool_gives_the_tool_a_run_cuts_with(kw):
     """``build_tool`` (what docs/tool_faces.py re-evaluates a finished run's contact with)
     is the tool of ``build_cutting``: the same contact points, constants and wedge, and
     the tool at its start position there is the run's."""
-    from perilam.scenarios.cutting import build_tool, tool_start
-
     case = small_case(**kw)
     sim = build_cutting(case)
     run_tool, tool = sim.loading.tool, build_tool(case)
