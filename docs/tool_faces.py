@@ -49,8 +49,8 @@ FIGURE = ROOT / "docs" / "validation" / "cutting" / "tool_faces.png"
 #: the one the run wrote for it.  The check is of the reconstruction: the tool where the
 #: run left it, with the run's contact constants.  fields.npz holds the displacements
 #: after the run's last solver step, one update after the forces of its last row were
-#: evaluated, and that update moves a relaxed state's tool force by 3e-6 to 5e-3 of it
-#: (n = 100 to 200, the runs of docs/tool_faces.md).  A tool placed one increment off
+#: evaluated, and that update moved a relaxed state's tool force by 6e-8 to 5e-3 of it
+#: (36 finished cuts, n = 60 to 200).  A tool placed one increment off
 #: (0.03 mm) moves it 16 to 205 times its size (n = 100, 90 deg; n = 200, 45 deg).
 CHECK_RTOL = 0.02
 
