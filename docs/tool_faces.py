@@ -1,6 +1,7 @@
 """Where on the tool does the force of a finished cut act?  Writes docs/tool_faces.md.
 
     .venv/bin/python docs/tool_faces.py RUN_DIR [RUN_DIR ...] [--doc PATH] [--figure PATH]
+    .venv/bin/python docs/tool_faces.py RUN_DIR ... --misplace MM   # what the check sees of a misplaced tool
 
 Each RUN_DIR is a relaxed `perilam cut` (config.json, summary.json, increments.csv and
 fields.npz).  The tool force is split over the three parts of the tool's surface that
@@ -49,17 +50,22 @@ FIGURE = ROOT / "docs" / "validation" / "cutting" / "tool_faces.png"
 #: the one the run wrote for it.  The check is of the reconstruction: the tool where the
 #: run left it, with the run's contact constants.  fields.npz holds the displacements
 #: after the run's last solver step, one update after the forces of its last row were
-#: evaluated, and that update moved a relaxed state's tool force by 6e-8 to 5e-3 of it
-#: (36 finished cuts, n = 60 to 200).  A tool placed one increment off
-#: (0.03 mm) moves it 16 to 205 times its size (n = 100, 90 deg; n = 200, 45 deg).
+#: evaluated, and that update moves a relaxed state's tool force by 3e-6 to 5e-3 of it
+#: (the check column of docs/tool_faces.md).  A tool placed one increment off (0.03 mm)
+#: moves it 16 to 205 times its size (``--misplace 0.03`` and ``--misplace -0.03`` on
+#: f_n100_h024_e90 and c_n200_m6_e45, two runs of docs/tool_faces.md).
 CHECK_RTOL = 0.02
 
 
-def final_split(run: Path) -> dict:
-    """The final state's tool force on each face (N), and the check against increments.csv."""
+def final_split(run: Path, misplace: float = 0.0, check: bool = True) -> dict:
+    """The final state's tool force on each face (N), and the check against increments.csv;
+    ``misplace`` (mm) moves the tool along the cut from where the run left it, to show what
+    the check sees of a tool that is not the run's (``check`` False: report, do not refuse)."""
     cfg = config.parse(json.loads((run / "config.json").read_text()))
     if cfg.scenario != "cutting" or cfg.substeps <= 1:
         raise SystemExit(f"{run}: not a relaxed cut")
+    if cfg.friction > 0:  # friction needs the increment's reference state, which fields.npz does not keep
+        raise SystemExit(f"{run}: friction {cfg.friction}: the final split needs the increment's sliding")
     inc = read_csv(run / "increments.csv")
     f = np.load(run / "fields.npz")
     if np.ndim(f["ux"]) != 1:
@@ -67,17 +73,14 @@ def final_split(run: Path) -> dict:
     x = np.column_stack([f["x"], f["y"]])
     u = np.column_stack([f["ux"], f["uy"]])
     tool = build_tool(cfg)
-    tool.tip = tool_start(cfg, tool.geometry) - np.array([float(inc["tool_travel_mm"][-1]), 0.0])
+    tool.tip = tool_start(cfg, tool.geometry) - np.array([float(inc["tool_travel_mm"][-1]) + misplace, 0.0])
     out = np.zeros_like(x)
-    # friction needs the increment's reference state, which fields.npz does not keep
-    if cfg.friction > 0:
-        raise SystemExit(f"{run}: friction {cfg.friction}: the final split needs the increment's sliding")
     tool.apply(x, u, np.zeros_like(u), np.ones(len(x), bool), np.zeros_like(x), out)
     split = tool.face_forces(x, u, out, np.full(len(x), cfg.dx**2 * cfg.thickness))
     total = split.sum(axis=0)
     wrote = np.array([inc["cutting_force_N"][-1], inc["thrust_force_N"][-1]])
     err = float(np.abs(total - wrote).max() / max(np.abs(wrote).max(), 1e-12))
-    if err > CHECK_RTOL:
+    if check and err > CHECK_RTOL:
         why = ("its last increment ended at the step cap, so the state was still moving when fields.npz was written"
                if int(inc["capped"][-1]) else "fields.npz is not that state, or the run's tool is not the one of this code "
                "(the tool's start changed in commit 297295a for an edge radius)")
@@ -124,7 +127,13 @@ def main(argv=None) -> int:
     ap.add_argument("runs", nargs="+", type=Path)
     ap.add_argument("--doc", type=Path, default=DOC)
     ap.add_argument("--figure", type=Path, default=FIGURE)
+    ap.add_argument("--misplace", type=float, default=None,
+                    help="mm: print each run's check with the tool moved this far along the cut, and write nothing")
     a = ap.parse_args(argv)
+    if a.misplace is not None:
+        for run in a.runs:
+            print(f"{run}: check {final_split(run, a.misplace, check=False)['check']:.3g} with the tool moved {a.misplace:g} mm")
+        return 0
     tab, bars = table(a.runs)
     text = (
         "# Where on the tool the force acts\n\n"

@@ -312,7 +312,6 @@ class TensionConfig(_Common):
                 data = {**data, "increments": min(50, steps) if failure else 1}
         return data
 
-
     @model_validator(mode="after")
     def _geometry(self):
         dx = self.width / self.nx
@@ -488,7 +487,6 @@ class CuttingConfig(_Common):
             raise ValueError(f"increment_dx: sets steps to {steps} (steps // substeps increments); give either steps or increment_dx, "
                              f"got steps = {data['steps']}")
         return {**data, "steps": steps, "substeps": sub}
-
 
     @property
     def cut_line(self) -> float:
