@@ -331,7 +331,12 @@ def sweep_figures(out: Path, table: dict) -> list[Path]:
     _save(fig, p)
     pics.append(p)
     p = out / "sweep_damage_depth.png"
-    line_plot(p, ang[order], col("damage_depth_mm"), "fibre angle (deg)", "damage depth (mm)", "sub-surface damage depth vs fibre angle", markers=True)
+    depths, labels = [col("damage_depth_mm")], ["under the whole tool path"]
+    if np.isfinite(col("steady_damage_depth_mm")).any():
+        depths.append(col("steady_damage_depth_mm"))
+        labels.append("under the steady window's cut")
+    line_plot(p, ang[order], depths, "fibre angle (deg)", "damage depth (mm)", "sub-surface damage depth vs fibre angle",
+              labels=labels, markers=True)
     pics.append(p)
     return pics
 

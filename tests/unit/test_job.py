@@ -120,6 +120,8 @@ def test_a_cut_writes_one_row_per_increment_and_its_window_gives_the_summarys_me
         parts = sum(t[f"{f}_{k}"] for f in ("rake", "edge", "clearance"))
         np.testing.assert_allclose(parts, t[k], rtol=0, atol=1e-9 * np.abs(t[k]).max())
         assert sum(s["tool_faces"][f][k] for f in s["tool_faces"]) == pytest.approx(s[f"mean_{k}"], rel=1e-9)
+    # the steady window's damage depth is over part of the material the whole-path one is
+    assert 0.0 <= s["steady_damage_depth_mm"] <= s["damage_depth_mm"]
 
 
 def test_the_progress_bar_counts_relaxed_increments_and_else_steps(capsys):

@@ -102,13 +102,23 @@ def test_tension_figures_names_and_sizes(tmp_path, caught):
         _check_size(p, box)
 
 
-def test_sweep_figures(tmp_path, caught):
+def test_sweep_figures(tmp_path, caught, monkeypatch):
     table = {"fiber_angle_deg": [90, 0, 45], "mean_cutting_force_N": [3.0, 1.0, 2.0], "mean_thrust_force_N": [1.0, 0.5, 0.7],
              "damage_depth_mm": [0.3, 0.1, 0.2]}
     pics = plots.sweep_figures(tmp_path, table)
     assert [p.name for p in pics] == ["sweep_forces.png", "sweep_damage_depth.png"]
     for p, box in zip(pics, caught):
         _check_size(p, box)
+    # a sweep whose runs give the steady window's depth as well draws it beside the other
+    # (one run without it: a gap, not an error)
+    drawn = []
+    real = plots.line_plot
+    monkeypatch.setattr(plots, "line_plot", lambda *a, **k: drawn.append((a[2], k["labels"])) or real(*a, **k))
+    plots.sweep_figures(tmp_path, table)
+    table["steady_damage_depth_mm"] = [0.2, None, 0.15]
+    plots.sweep_figures(tmp_path, table)
+    assert [len(ys) for ys, _ in drawn] == [1, 2]
+    np.testing.assert_array_equal(drawn[1][0][1], [np.nan, 0.15, 0.2])  # in angle order, the gap where it is missing
 
 
 def _cut_history(lengths, jump=200.0):

@@ -181,3 +181,26 @@ def test_build_tool_gives_the_tool_a_run_cuts_with(kw):
     np.testing.assert_array_equal(tool.local, run_tool.local)
     assert (tool.c_sh, tool.r_sh, tool.mu, tool.vol, tool.wedge) == (run_tool.c_sh, run_tool.r_sh, run_tool.mu, run_tool.vol, run_tool.wedge)
     np.testing.assert_array_equal(tool_start(case, tool.geometry), sim.loading.start_tip)
+
+
+def test_the_steady_damage_depth_leaves_out_the_material_cut_before_the_window():
+    """A crack at the tool's entry (deep) and a shallower one under the material the tool
+    passed in the steady window: damage_depth_mm reads the entry's, the steady depth the
+    window's; material not yet reached, and damage above the cut line, count in neither."""
+    case = small_case(cut_length=0.6, steady_from=0.5)
+    load = build_cutting(case).loading
+    x, y = np.meshgrid(np.arange(25) * 0.04 + 0.02, np.arange(25) * 0.04 + 0.02)
+    x, y = x.ravel(), y.ravel()
+    damage = np.zeros_like(x)
+    line = case.height - case.depth
+    entry = (x > case.width - 0.2) & (y < line) & (y > line - 0.5)  # passed at 0-0.2 mm of travel
+    window = (x > case.width - 0.55) & (x < case.width - 0.35) & (y < line) & (y > line - 0.2)  # at 0.35-0.55 mm
+    ahead = (x < case.width - 0.65) & (y < line) & (y > line - 0.8)  # not reached at 0.6 mm
+    chip = (y > line)
+    damage[entry | window | ahead | chip] = 1.0
+    fields = {"x": x, "y": y, "damage": damage}
+    deepest = lambda sel: line - y[sel].min()  # noqa: E731
+    assert load.damage_depth(fields, 0.6) == pytest.approx(deepest(entry))
+    assert load.steady_damage_depth(fields, 0.6) == pytest.approx(deepest(window))
+    assert deepest(window) < deepest(entry) < deepest(ahead)
+    assert load.steady_damage_depth(fields, 0.25) is None  # before the window: no steady material yet

@@ -49,6 +49,14 @@ from .stacking import assemble_stack, laminate_summary
 EQUILIBRIUM_IMBALANCE_MAX = 0.05
 
 
+def damage_depth(x, y, damage, cut_line: float, x_from: float, x_to: float, threshold: float) -> float:
+    """Depth below the cut line (mm) of the deepest point with damage >= threshold among
+    the points below it whose reference x lies in [x_from, x_to]; 0 where there is none.
+    ``x``, ``y``: reference positions, mm."""
+    sel = (y < cut_line) & (x >= x_from) & (x <= x_to) & (damage >= threshold)
+    return float(cut_line - y[sel].min()) if sel.any() else 0.0
+
+
 class CuttingLoading(Loading):
     """Fixed layers, the moving tool and the observables of a cutting run.  ``contact`` is
     the tool's force term, whose total is the tool force of every step."""
@@ -212,16 +220,25 @@ class CuttingLoading(Loading):
         R = np.array([hist["reaction_x_N"][win].mean(), hist["reaction_y_N"][win].mean()])
         return float(np.linalg.norm(F - R) / max(np.linalg.norm(F), 1e-300))
 
-    def damage_depth(self, fields, travel: float, damage: np.ndarray | None = None) -> float:
+    def damage_depth(self, fields, travel: float, damage: np.ndarray | None = None, passed_from: float = 0.0) -> float:
         """Depth below the machined surface y = H - depth of the deepest point with damage
-        >= threshold, among points under the tool path (reference x in [W - travel, W]);
-        ``damage``: another damage field on the same points (a ply's, an interface's), else
-        the fields' (a laminate's: the largest over its plies)."""
+        >= threshold, among points under the tool path (reference x in [W - travel, W];
+        with ``passed_from`` > 0, only those the tool passed after that travel, x in
+        [W - travel, W - passed_from]); ``damage``: another damage field on the same points
+        (a ply's, an interface's), else the fields' (a laminate's: the largest over its
+        plies)."""
         if damage is None:
             damage = fields["damage"] if np.ndim(fields["damage"]) == 1 else fields["damage"].max(axis=0)
-        y_m = self.case.cut_line
-        sel = (fields["y"] < y_m) & (fields["x"] >= self.case.width - travel) & (damage >= self.case.damage_threshold)
-        return float(y_m - fields["y"][sel].min()) if sel.any() else 0.0
+        return damage_depth(fields["x"], fields["y"], damage, self.case.cut_line, self.case.width - travel,
+                            self.case.width - passed_from, self.case.damage_threshold)
+
+    def steady_damage_depth(self, fields, travel: float) -> float | None:
+        """The damage depth under the material the tool passed in the steady window (tool
+        travel from steady_from * cut_length on), so that the tool's entry at the
+        workpiece's free edge does not set it (docs/cutting.md, "Forces and results");
+        None before the window."""
+        start = self.case.steady_from * self.case.cut_length
+        return self.damage_depth(fields, travel, passed_from=start) if travel > start else None
 
     def laminate_summary(self, sim, hist, win, fields, travel) -> dict:
         """A laminate's entries: each ply's mean tool force and damage depth, each
@@ -293,6 +310,8 @@ class CuttingLoading(Loading):
             "equilibrium_met": self.equilibrium_met(imbalance),
             "steady_window_mm": [self.case.steady_from * self.case.cut_length, self.case.cut_length],
             "damage_depth_mm": self.damage_depth(fields, travel),
+            # the same under the material cut in the steady window only: the entry transient left out
+            "steady_damage_depth_mm": self.steady_damage_depth(fields, travel),
             "damage_threshold": self.case.damage_threshold,
             "depth_of_cut_mm": self.case.depth,
             "chip_points": int(np.count_nonzero(chip)),
