@@ -33,6 +33,7 @@ sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "docs"))
 
 from chip_path import chip_path  # noqa: E402
+from damage_depth import row as damage_depth_row  # noqa: E402
 
 from perilam.job import read_summary  # noqa: E402
 from perilam.output import read_csv  # noqa: E402
@@ -65,6 +66,9 @@ def read_run(run: Path) -> dict:
                met_both=f"{summary.get('converged_increments')} of {summary.get('tool_increments')}",
                increments=read_csv(run / "increments.csv"))
     row["left_behind"] = chip_path(run)["share_behind"] if row["completed"] else None
+    # under the steady window's cut only (summary.json's since 2026-12-25; recomputed from the
+    # final fields for older runs, by the same function: docs/damage_depth.py)
+    row["steady_damage_depth_mm"] = damage_depth_row(run)["steady"] if row["completed"] else None
     return row
 
 
@@ -105,8 +109,9 @@ def check_same_study(rows: list[dict]) -> tuple[float, list[str]]:
 
 def table(rows: list[dict]) -> list[str]:
     lines = ["| angle (deg) | n | m | dx (mm) | F_c (N) | change of F_c | inside both intervals | F_t (N) | imbalance | "
-             "met both tests | points inside the tool | cut layer left behind | damage depth (mm) | steps | wall (s) | commit |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "met both tests | points inside the tool | cut layer left behind | damage depth (mm) | under the steady cut (mm) | "
+             "steps | wall (s) | commit |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for angle in sorted({r["fiber_angle_deg"] for r in rows}):
         prev = None
         for r in sorted((r for r in rows if r["fiber_angle_deg"] == angle), key=lambda r: r["points_per_horizon"]):
@@ -119,7 +124,7 @@ def table(rows: list[dict]) -> list[str]:
             lines.append(f"| {angle:g} | {r['n']} | {r['points_per_horizon']:g} | {r['dx_mm']:.4f} | {fc:.2f} +- {ci:.2f} | {change} | "
                          f"{inside} | {r['mean_thrust_force_N']:.2f} +- {r['thrust_force_ci95_N']:.2f} | "
                          f"{r['equilibrium_imbalance']:.3f} | {r['met_both']} | {r['points_inside_tool']} | "
-                         f"{100 * r['left_behind']:.0f} % | {r['damage_depth_mm']:.2f} | {r['steps']} | {r['wall_time_s']:.0f} | "
+                         f"{100 * r['left_behind']:.0f} % | {r['damage_depth_mm']:.2f} | {r['steady_damage_depth_mm']:.2f} | {r['steps']} | {r['wall_time_s']:.0f} | "
                          f"{r['commit']} |")
             prev = r
     return lines
@@ -180,7 +185,10 @@ def main(argv=None) -> int:
         "Change of F_c: from the previous grid of the same angle. Inside both intervals: that change is no larger than "
         "either run's 95 % half-width of its mean (batch means over the steady window). Cut layer left behind: the share "
         "of the cut layer the tool has passed that lies under it at the end (docs/chip_path.py); most of it left "
-        "behind means a ploughing force, not a chip-forming one. Wall time: one thread, on a shared 2-core machine, "
+        "behind means a ploughing force, not a chip-forming one. Damage depth: under the whole tool path "
+        "(`damage_depth_mm`); under the steady cut: under the material the tool passed in the steady window only "
+        "(`steady_damage_depth_mm`, which leaves out the tool's entry at the free face; docs/cutting.md, \"Damage depth: "
+        "the entry and the steady cut\"). Wall time: one thread, on a shared 2-core machine, "
         "not a speed figure. Commit: the one the run (or its last resume) ran at.",
         "",
         *table(rows),
