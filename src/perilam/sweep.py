@@ -34,8 +34,7 @@ ENERGY_COLUMNS = ("tool_work_Nmm", "dissipated_energy_Nmm", "dissipated_energy_f
 
 COLUMNS = ["fiber_angle_deg", "mean_cutting_force_N", "mean_thrust_force_N", "cutting_force_std_N", "cutting_force_ci95_N",
            "thrust_force_std_N", "thrust_force_ci95_N", "equilibrium_imbalance", "damage_depth_mm", "steady_damage_depth_mm",
-           "tool_travel_mm",
-           "broken_bonds", "n_points", "wall_time_s", "dir", *ENERGY_COLUMNS]
+           "tool_travel_mm", "broken_bonds", "n_points", "wall_time_s", "dir", *ENERGY_COLUMNS]
 
 
 #: the extra columns of a layup sweep
