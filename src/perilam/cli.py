@@ -281,6 +281,7 @@ def _report(s: dict, out) -> None:
     keys = [
         "n_points", "n_bonds", "dx_mm", "horizon_mm", "steps", "wall_time_s", "final_residual",
         "reaction_force_N", "mean_cutting_force_N", "mean_thrust_force_N", "damage_depth_mm", "steady_damage_depth_mm",
+        "depth_of_cut_mm", "cut_layer_depth_mm",
         "equilibrium_imbalance", "points_inside_tool", "broken_bonds",
     ]
     # a mean force is printed with the 95 % half-width of its mean (batch means, stats.py)

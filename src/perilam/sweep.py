@@ -34,6 +34,7 @@ ENERGY_COLUMNS = ("tool_work_Nmm", "dissipated_energy_Nmm", "dissipated_energy_f
 
 COLUMNS = ["fiber_angle_deg", "mean_cutting_force_N", "mean_thrust_force_N", "cutting_force_std_N", "cutting_force_ci95_N",
            "thrust_force_std_N", "thrust_force_ci95_N", "equilibrium_imbalance", "damage_depth_mm", "steady_damage_depth_mm",
+           "cut_layer_depth_mm",
            "tool_travel_mm", "broken_bonds", "n_points", "wall_time_s", "dir", *ENERGY_COLUMNS]
 
 
@@ -109,6 +110,7 @@ def _row(s: dict, folder: Path) -> dict:
                                  "equilibrium_imbalance")},
         "damage_depth_mm": s.get("damage_depth_mm"),
         "steady_damage_depth_mm": s.get("steady_damage_depth_mm"),
+        "cut_layer_depth_mm": s.get("cut_layer_depth_mm"),
         "tool_travel_mm": s.get("tool_travel_mm"),
         "broken_bonds": s.get("broken_bonds"),
         "n_points": s.get("n_points"),

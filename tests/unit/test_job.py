@@ -122,6 +122,8 @@ def test_a_cut_writes_one_row_per_increment_and_its_window_gives_the_summarys_me
         assert sum(s["tool_faces"][f][k] for f in s["tool_faces"]) == pytest.approx(s[f"mean_{k}"], rel=1e-9)
     # the steady window's damage depth is over part of the material the whole-path one is
     assert 0.0 <= s["steady_damage_depth_mm"] <= s["damage_depth_mm"]
+    # dx = 0.2 mm: the 0.2 mm depth of cut is one row of points above the cut line
+    assert s["cut_layer_depth_mm"] == pytest.approx(cfg.dx, rel=1e-12)
 
 
 def test_the_progress_bar_counts_relaxed_increments_and_else_steps(capsys):

@@ -4,7 +4,7 @@ import pytest
 from perilam.body import FIXED, MATERIAL
 from perilam.family import FIBRE
 from perilam.config import CuttingConfig
-from perilam.scenarios.cutting import build_cutting, build_tool, cutting_phi, tool_start
+from perilam.scenarios.cutting import build_cutting, build_tool, cut_layer_depth, cutting_phi, tool_start
 
 
 def small_case(**kw):
@@ -204,3 +204,14 @@ def test_the_steady_damage_depth_leaves_out_the_material_cut_before_the_window()
     assert load.steady_damage_depth(fields, 0.6) == pytest.approx(deepest(window))
     assert deepest(window) < deepest(entry) < deepest(ahead)
     assert load.steady_damage_depth(fields, 0.25) is None  # before the window: no steady material yet
+
+
+@pytest.mark.parametrize("depth", [0.2, 0.21, 0.23, 0.17])
+def test_the_cut_layer_is_the_depth_rounded_to_whole_rows_of_points(depth):
+    """Rows of points at y = (j + 1/2) dx: those above the cut line H - depth are the cut
+    layer, and as dx-thick slabs they hold the depth rounded to the nearest whole number of
+    rows (dx = 0.04 mm: 0.2 and 0.21 hold five rows, 0.23 six, 0.17 four)."""
+    case = small_case(depth=depth)
+    load = build_cutting(case).loading
+    rows = np.floor(depth / case.dx + 0.5)
+    assert cut_layer_depth(load.body.x[load.active, 1], case.height, case.cut_line, case.dx) == pytest.approx(rows * case.dx, rel=1e-12)
