@@ -53,8 +53,10 @@ def run_row(run: Path) -> dict:
     s = json.loads((run / "summary.json").read_text())
     y = np.load(run / "fields.npz")["y"]
     line = cfg["height"] - cfg["depth"]
+    line = s.get("cut_line_mm", line)  # a run with cut_line_placement = "between_rows" records where its line was
     return {"run": run.name, "angle": cfg["fiber_angle_deg"], "n": cfg["n"], "depth": cfg["depth"],
             "held": cut_layer_depth(y, cfg["height"], line, s["dx_mm"]), "summary_held": s.get("cut_layer_depth_mm"),
+            "edge": (y[y > line].min() - line) / s["dx_mm"],
             "fc": s["mean_cutting_force_N"], "fc_ci": s["cutting_force_ci95_N"], "ft": s["mean_thrust_force_N"],
             "ft_ci": s["thrust_force_ci95_N"], "imb": s["equilibrium_imbalance"], "steady": s.get("steady_damage_depth_mm")}
 
@@ -77,10 +79,12 @@ def main(argv=None) -> int:
         return 0
     rows = [run_row(r) for r in a.runs]
     print()
-    print("| run | angle (deg) | n | depth of cut (mm) | cut layer held (mm) | F_c (N) | F_t (N) | imbalance | steady damage depth (mm) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| run | angle (deg) | n | depth of cut (mm) | cut layer held (mm) | edge to the lowest row cut (dx) | F_c (N) | "
+          "F_t (N) | imbalance | steady damage depth (mm) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['run']} | {r['angle']:g} | {r['n']} | {r['depth']:g} | {r['held']:.3g} | {_pm(r['fc'], r['fc_ci'])} | "
+        print(f"| {r['run']} | {r['angle']:g} | {r['n']} | {r['depth']:g} | {r['held']:.3g} | {r['edge']:.3g} | "
+              f"{_pm(r['fc'], r['fc_ci'])} | "
               f"{_pm(r['ft'], r['ft_ci'])} | {r['imb']:.3f} | {_pm(r['steady'], None)} |")
     bad = [r["run"] for r in rows if r["summary_held"] is not None and abs(r["summary_held"] - r["held"]) > 1e-12]
     if bad:

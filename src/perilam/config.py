@@ -111,7 +111,7 @@ _MaterialOrLamina = Annotated[
 STUDY_PRESET = {
     "tension": {"failure_law": "study", "bond_constants": "study"},
     "cutting": {"failure_law": "study", "bond_constants": "study", "substeps": 1, "relax_tolerance": 0.0, "steps": 4000,
-                "contact_micromodulus": "horizon"},
+                "contact_micromodulus": "horizon", "cut_line_placement": "at_depth"},
 }
 
 
@@ -408,6 +408,12 @@ class CuttingConfig(_Common):
         "grid", description="where c of c_sh = contact_factor x c is taken: at 3 dx, the study's horizon on the grid, so "
         "that a pressed point sinks in by the same share of r_sh at any horizon factor ('grid'), or at the run's horizon, "
         "as the study ('horizon'); the same at horizon_factor 3 (docs/model.md decision 8)")
+    cut_line_placement: Literal["at_depth", "between_rows"] = Field(
+        "at_depth", description="where the tool's lowest point runs: at y = H - depth, as the study ('at_depth'), which "
+        "is a different place among the rows of points on each grid (on a row at n = 100 and 300 for the default 0.2 mm, "
+        "a quarter of dx from one at n = 150), or halfway between the two rows nearest that line ('between_rows'), the "
+        "same place on every grid, with whole rows above it (the depth rounded to them); the forces depend on that place "
+        "(docs/model.md decision 20)", **_flag("cut-line"))
     friction: float = Field(0.0, ge=0, le=2, description="Coulomb friction coefficient")
     self_contact: bool = Field(
         False, description="short-range forces between the workpiece's own points (Silling & Askari 2005), so broken "
@@ -490,8 +496,16 @@ class CuttingConfig(_Common):
 
     @property
     def cut_line(self) -> float:
-        """Height of the machined surface, y = H - depth, mm."""
-        return self.height - self.depth
+        """Height of the machined surface, mm, where the tool's lowest point runs: y = H -
+        depth, or with ``cut_line_placement = "between_rows"`` H - k dx, k = depth / dx
+        rounded to the nearest whole number, halves up (the points sit at cell centres
+        (j + 1/2) dx, so that line lies halfway between two rows).  Halves go up because
+        on those grids (n = 100 and 300 for 0.2 mm) the row on H - depth lies above it
+        by round-off (1e-14 dx) and has been cut with the layer, so that the cut layer
+        stays the one "at_depth" cuts and only the tool moves, by dx/2."""
+        if self.cut_line_placement == "at_depth":
+            return self.height - self.depth
+        return self.height - math.floor(self.depth / self.dx + 0.5 + 1e-9) * self.dx
 
     @model_validator(mode="after")
     def _geometry(self):

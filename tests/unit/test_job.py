@@ -124,6 +124,7 @@ def test_a_cut_writes_one_row_per_increment_and_its_window_gives_the_summarys_me
     assert 0.0 <= s["steady_damage_depth_mm"] <= s["damage_depth_mm"]
     # dx = 0.2 mm: the 0.2 mm depth of cut is one row of points above the cut line
     assert s["cut_layer_depth_mm"] == pytest.approx(cfg.dx, rel=1e-12)
+    assert s["cut_line_mm"] == cfg.height - cfg.depth  # the default places it at the depth
 
 
 def test_the_progress_bar_counts_relaxed_increments_and_else_steps(capsys):

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from perilam.body import FIXED, MATERIAL
+from perilam.body import FIXED, MATERIAL, rectangle
 from perilam.family import FIBRE
 from perilam.config import CuttingConfig
 from perilam.scenarios.cutting import build_cutting, build_tool, cut_layer_depth, cutting_phi, tool_start
@@ -215,3 +215,29 @@ def test_the_cut_layer_is_the_depth_rounded_to_whole_rows_of_points(depth):
     load = build_cutting(case).loading
     rows = np.floor(depth / case.dx + 0.5)
     assert cut_layer_depth(load.body.x[load.active, 1], case.height, case.cut_line, case.dx) == pytest.approx(rows * case.dx, rel=1e-12)
+
+
+@pytest.mark.parametrize("depth", [0.2, 0.21, 0.22, 0.23])
+def test_between_rows_runs_the_tool_halfway_between_two_rows(depth):
+    """cut_line_placement = "between_rows": the tool's lowest point (the sharp apex) starts
+    on a line dx/2 from the nearest row of points, with depth / dx rounded (halves up)
+    whole rows above it, within dx/2 of H - depth (dx = 0.04 mm: 0.22 mm is 5.5 rows, a
+    row on H - depth; it cuts six)."""
+    case = small_case(depth=depth, cut_line_placement="between_rows")
+    load = build_cutting(case).loading
+    y = np.unique(load.body.x[load.active, 1])
+    assert load.start_tip[1] == pytest.approx(case.cut_line, abs=1e-12)
+    assert np.abs(y - case.cut_line).min() == pytest.approx(case.dx / 2, rel=1e-9)
+    assert np.count_nonzero(y > case.cut_line) == np.floor(depth / case.dx + 0.5 + 1e-9)
+    assert abs(case.cut_line - (case.height - depth)) <= case.dx / 2 * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("n", [100, 150, 300])
+def test_between_rows_cuts_the_layer_at_depth_cuts_on_the_default_grids(n):
+    """On the grids where a row lies on H - depth (n = 100 and 300 for 0.2 mm) and where
+    none does (n = 150), the two placements cut the same rows: only the tool moves."""
+    at, between = (CuttingConfig(n=n, cut_line_placement=p) for p in ("at_depth", "between_rows"))
+    y = np.unique(rectangle(at.width, at.height, n, n, at.thickness, at.horizon_factor * at.dx, {"bottom": FIXED}).x[:, 1])
+    assert np.count_nonzero(y > at.cut_line) == np.count_nonzero(y > between.cut_line)
+    assert np.abs(y - between.cut_line).min() == pytest.approx(at.dx / 2, rel=1e-9)
+    assert at.cut_line == at.height - at.depth

@@ -61,7 +61,7 @@ def cut_layer_depth(y, height: float, cut_line: float, dx: float) -> float:
     """The thickness of the cut layer the grid holds, mm: the rows of points whose
     reference height ``y`` lies above the cut line, each standing for a dx-thick slab
     (cell centres), from the lowest of them to the top face.  It differs from the depth of
-    cut by up to one dx: at n = 100 (dx = 0.08 mm) a depth of 0.2 mm holds three rows, 0.24
+    cut by up to dx/2: at n = 100 (dx = 0.08 mm) a depth of 0.2 mm holds three rows, 0.24
     mm (docs/cutting.md, "The cut layer the grid holds")."""
     above = y[y > cut_line]
     return float(height - (above.min() - 0.5 * dx)) if above.size else 0.0
@@ -324,7 +324,9 @@ class CuttingLoading(Loading):
             "steady_damage_depth_mm": self.steady_damage_depth(fields, travel),
             "damage_threshold": self.case.damage_threshold,
             "depth_of_cut_mm": self.case.depth,
-            # the rows above the cut line, as slabs of dx: what the grid cuts (within one dx of the depth)
+            # where the tool's lowest point runs (config.cut_line_placement) and the rows above
+            # it, as slabs of dx: what the grid cuts (within dx/2 of the depth)
+            "cut_line_mm": self.case.cut_line,
             "cut_layer_depth_mm": cut_layer_depth(self.body.x[self.active, 1], self.case.height, self.case.cut_line, self.body.dx),
             "chip_points": int(np.count_nonzero(chip)),
             "chip_points_detached": int(np.count_nonzero(chip & (dmg >= 0.5))),
