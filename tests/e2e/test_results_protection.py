@@ -167,8 +167,8 @@ def test_scheduler_killed_mid_sweep_keeps_finished_angles_and_rerun_continues(tm
     log = open(tmp_path / "dask.log", "w")
     out = tmp_path / "sweep"
     first, second = out / "angle_000", out / "angle_090"
-    # angle 0 first: one worker, one thread, tasks in submission order; 1500 steps last a
-    # few seconds, so the scheduler dies while the second angle runs
+    # angle 0 first: one worker, one thread, tasks in submission order; the scheduler dies
+    # once the second angle has started
     args = ["sweep", "cut", "--fiber-angles", "0,90", "--steps", 1500, "--scheduler", addr, "--out", out] + SWEEP
     procs = []
     try:
@@ -186,9 +186,13 @@ def test_scheduler_killed_mid_sweep_keeps_finished_angles_and_rerun_continues(tm
             assert time.monotonic() - t0 < 180, "timed out waiting for the first angle"
             time.sleep(0.02)
         sched.send_signal(signal.SIGKILL)
-        so, se = sweep.communicate(timeout=120)
-        worker.send_signal(signal.SIGKILL)  # a worker that lost its scheduler ends its task anyway
+        # a worker that lost its scheduler ends its task anyway, and an angle of 1500 steps
+        # at n = 40 takes about 0.5 s, less than the sweep may take to see the scheduler
+        # gone (the test failed 3 times in 8 on 2026-12-25 when the worker was killed after
+        # the sweep had ended): killed with the scheduler, it leaves the second angle unfinished
+        worker.send_signal(signal.SIGKILL)
         worker.wait(30)
+        so, se = sweep.communicate(timeout=120)
     finally:
         for p in procs:
             kill(p)
