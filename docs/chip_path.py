@@ -41,6 +41,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
+from perilam.config import CuttingConfig  # noqa: E402
 from perilam.contact import ToolGeometry  # noqa: E402
 from perilam.frames import cutting_phi  # noqa: E402
 
@@ -66,7 +67,7 @@ def chip_path(run: Path) -> dict:
         raise SystemExit(f"{run}: no frame series (series/frame_*.vtu with series/tool_*.vtu)")
     geom = ToolGeometry(cfg["rake_deg"], cfg["clearance_deg"], cfg["edge_radius"])
     nr, nc = geom.normals
-    cut_line = cfg["height"] - cfg["depth"]
+    cut_line = CuttingConfig.model_validate(cfg).cut_line  # H - depth, or between rows (cut_line_placement)
     last = meshio.read(frames[-1])
     ref = last.point_data["reference"][:, :2]
     tip = edge(contact_points(meshio.read(tools[-1])))

@@ -52,8 +52,7 @@ def run_row(run: Path) -> dict:
     cfg = json.loads((run / "config.json").read_text())
     s = json.loads((run / "summary.json").read_text())
     y = np.load(run / "fields.npz")["y"]
-    line = cfg["height"] - cfg["depth"]
-    line = s.get("cut_line_mm", line)  # a run with cut_line_placement = "between_rows" records where its line was
+    line = CuttingConfig.model_validate(cfg).cut_line  # H - depth, or between rows (cut_line_placement)
     return {"run": run.name, "angle": cfg["fiber_angle_deg"], "n": cfg["n"], "depth": cfg["depth"],
             "held": cut_layer_depth(y, cfg["height"], line, s["dx_mm"]), "summary_held": s.get("cut_layer_depth_mm"),
             "edge": (y[y > line].min() - line) / s["dx_mm"],

@@ -27,6 +27,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
+from perilam.config import CuttingConfig  # noqa: E402
 from perilam.scenarios.cutting import damage_depth  # noqa: E402
 
 #: the end of the entry stretch, mm of tool travel
@@ -38,7 +39,7 @@ def row(run: Path) -> dict:
     s = json.loads((run / "summary.json").read_text())
     f = np.load(run / "fields.npz")
     d = f["damage"] if f["damage"].ndim == 1 else f["damage"].max(axis=0)
-    W, line, thr = cfg["width"], cfg["height"] - cfg["depth"], cfg["damage_threshold"]
+    W, line, thr = cfg["width"], CuttingConfig.model_validate(cfg).cut_line, cfg["damage_threshold"]
     travel, start = s["tool_travel_mm"], cfg["steady_from"] * cfg["cut_length"]
     under = lambda a, b: damage_depth(f["x"], f["y"], d, line, W - b, W - a, thr)  # noqa: E731  passed at travel a..b
     return {
