@@ -9,8 +9,8 @@ lies on the line itself, round-off in its height decides which side it is on, an
 tool's apex meets that row head-on. The first table gives, per grid of the default
 workpiece, the rows above the line, the thickness they hold and the nearest row's distance
 from the line in dx (0: a row on the line; 0.5: the line halfway between two rows). It is
-computed from the grid ``body.rectangle`` builds and the ``y > cut line`` test that
-``build_cutting`` uses.
+computed from the points ``build_cutting`` starts from (``workpiece``) and the ``y > cut
+line`` test it uses.
 
 Given finished cuts, the second table gives each one's depth of cut, the cut layer its grid
 held (recomputed from fields.npz: the reference heights of its points), the steady-window
@@ -31,21 +31,18 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from perilam.body import FIXED, rectangle  # noqa: E402
 from perilam.config import CuttingConfig  # noqa: E402
-from perilam.scenarios.cutting import cut_layer_depth  # noqa: E402
+from perilam.scenarios.cutting import cut_layer_depth, workpiece  # noqa: E402
 
 
 def grid_row(n: int, depth: float) -> dict:
-    """The rows of the default workpiece at n points across, as build_cutting lays them out."""
+    """The rows of the default workpiece at n points across (``workpiece``, the points
+    build_cutting starts from)."""
     cfg = CuttingConfig(n=n, depth=depth)
-    dx = cfg.dx
-    body = rectangle(cfg.width, cfg.height, n, int(round(cfg.height / dx)), cfg.thickness, cfg.horizon_factor * dx,
-                     {"bottom": FIXED, "left": FIXED})
-    y = np.unique(body.x[:, 1])
-    off = (y - cfg.cut_line) / dx
-    return {"n": n, "dx": dx, "rows": int(np.count_nonzero((y > cfg.cut_line) & (y < cfg.height))),
-            "held": cut_layer_depth(y[y < cfg.height], cfg.height, cfg.cut_line, dx), "offset": off[np.argmin(np.abs(off))]}
+    y = np.unique(workpiece(cfg).x[:, 1])
+    off = (y - cfg.cut_line) / cfg.dx
+    return {"n": n, "dx": cfg.dx, "rows": int(np.count_nonzero(y > cfg.cut_line)),
+            "held": cut_layer_depth(y, cfg.height, cfg.cut_line, cfg.dx), "offset": off[np.argmin(np.abs(off))]}
 
 
 def run_row(run: Path) -> dict:

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from perilam.body import FIXED, MATERIAL, rectangle
+from perilam.body import FIXED, MATERIAL
 from perilam.family import FIBRE
 from perilam.config import CuttingConfig
-from perilam.scenarios.cutting import build_cutting, build_tool, cut_layer_depth, cutting_phi, tool_start
+from perilam.scenarios.cutting import build_cutting, build_tool, cut_layer_depth, cutting_phi, tool_start, workpiece
 
 
 def small_case(**kw):
@@ -237,7 +237,7 @@ def test_between_rows_cuts_the_layer_at_depth_cuts_on_the_default_grids(n):
     """On the grids where a row lies on H - depth (n = 100 and 300 for 0.2 mm) and where
     none does (n = 150), the two placements cut the same rows: only the tool moves."""
     at, between = (CuttingConfig(n=n, cut_line_placement=p) for p in ("at_depth", "between_rows"))
-    y = np.unique(rectangle(at.width, at.height, n, n, at.thickness, at.horizon_factor * at.dx, {"bottom": FIXED}).x[:, 1])
+    y = np.unique(workpiece(at).x[:, 1])
     assert np.count_nonzero(y > at.cut_line) == np.count_nonzero(y > between.cut_line)
     assert np.abs(y - between.cut_line).min() == pytest.approx(at.dx / 2, rel=1e-9)
     assert at.cut_line == at.height - at.depth

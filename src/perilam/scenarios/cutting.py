@@ -396,12 +396,17 @@ def build_tool(cfg: CuttingConfig, mat=None) -> ToolContact:
     )
 
 
+def workpiece(cfg: CuttingConfig):
+    """The workpiece's points before the tool's start is cut out: the width x height
+    rectangle on cell centres, held by fixed layers at its bottom and left faces."""
+    n_y = int(round(cfg.height / cfg.dx))
+    return rectangle(cfg.width, cfg.height, cfg.n, n_y, cfg.thickness, cfg.horizon_factor * cfg.dx, {"bottom": FIXED, "left": FIXED})
+
+
 def build_cutting(cfg: CuttingConfig) -> Simulation:
     mat = cfg.material.build()
     dx = cfg.dx
-    n_y = int(round(cfg.height / dx))
-    horizon = cfg.horizon_factor * dx
-    body = rectangle(cfg.width, cfg.height, cfg.n, n_y, cfg.thickness, horizon, {"bottom": FIXED, "left": FIXED})
+    body = workpiece(cfg)
     tool = build_tool(cfg, mat)
     geom, r_sh = tool.geometry, tool.r_sh
     # leave out material above the cut line under the tool's start position (+ r_sh)
