@@ -357,8 +357,16 @@ SUBSTEPS_GRID = 100
 #: most steps per tool increment a cut may ask for, and the default's ceiling (reached at
 #: n > 3333 on the default square workpiece)
 SUBSTEPS_MAX = 100_000
-#: tool increments of the default schedule, unless an increment would exceed one dx
+#: tool increments of the default schedule, unless an increment would exceed
+#: INCREMENT_SHARE of the contact radius
 INCREMENTS_DEFAULT = 100
+#: the default's largest tool increment as a share of the contact radius r_sh (the bound a
+#: schedule may not exceed is r_sh itself). Measured at n = 100, 90 deg (docs/cutting.md,
+#: "Step cap and increment on fine grids"): increments of 0.236-0.75 r_sh give the same F_c
+#: within 3 % and the same damage depth; at 1.0 r_sh the tool squeezes the layer between its
+#: faces, F_c halves and the fibre bonds dissipate 3.6 times the tool's work. 0.75 is the
+#: share the default already takes at n = 200 (30 um at dx = 40 um)
+INCREMENT_SHARE = 0.75
 
 
 def default_schedule(width, height, n, cut_length, contact_radius_factor=1.0) -> tuple[int, int]:
@@ -372,19 +380,21 @@ def default_schedule(width, height, n, cut_length, contact_radius_factor=1.0) ->
       grows linearly with the points across (ADR's iteration count ~ sqrt of the
       stiffness' condition number ~ m);
     - increments: INCREMENTS_DEFAULT, or more where that would move the tool by more
-      than the contact radius per increment: ceil(cut_length / r_sh) (a larger advance
-      carries the tool past the points at its faces; ``CuttingConfig`` refuses it).
+      than INCREMENT_SHARE of the contact radius per increment: ceil(cut_length /
+      (INCREMENT_SHARE r_sh)) (an advance of r_sh lets the tool squeeze the layer between
+      its faces; one beyond r_sh carries it past the points at its faces, and
+      ``CuttingConfig`` refuses it).
 
     On the default 8 x 8 mm workpiece with its 3 mm travel: 100 x 3000 up to n = 100,
-    100 x 4500 at n = 150, 100 x 6000 at n = 200, 113 x 9000 at n = 300."""
+    100 x 4500 at n = 150, 100 x 6000 at n = 200, 150 x 9000 at n = 300."""
     if not _positive_numbers(width, height, n, cut_length, contact_radius_factor):
         return INCREMENTS_DEFAULT, SUBSTEPS_DEFAULT  # the fields' own validation names what is wrong
     dx = width / n
     across = max(float(n), height / dx)
     substeps = max(SUBSTEPS_DEFAULT, math.ceil(SUBSTEPS_DEFAULT * across / SUBSTEPS_GRID - 1e-9))
     substeps = min(substeps, SUBSTEPS_MAX)  # the default stays within the field's own bound
-    # 1e-9: a travel that is a whole number of r_sh (in round-off) is not one increment more
-    increments = max(INCREMENTS_DEFAULT, math.ceil(cut_length / (contact_radius_factor * dx) - 1e-9))
+    # 1e-9: a travel that is a whole number of increments (in round-off) is not one more
+    increments = max(INCREMENTS_DEFAULT, math.ceil(cut_length / (INCREMENT_SHARE * contact_radius_factor * dx) - 1e-9))
     return increments, substeps
 
 
@@ -437,14 +447,14 @@ class CuttingConfig(_Common):
     increment_dx: float | None = Field(
         None, gt=0, le=10, description="tool increment as a fraction of dx: ceil(cut_length / (increment_dx dx)) increments, "
         "a budget of that many times substeps steps (not with steps; at most contact_radius_factor; default: 100 increments, "
-        "more where 1/100 of the travel exceeds the contact radius, docs/cutting.md \"Tool increment\")")
+        "more where 1/100 of the travel exceeds 3/4 of the contact radius, docs/cutting.md \"Tool increment\")")
 
     @model_validator(mode="before")
     @classmethod
     def _schedule(cls, data):
         """The predictive schedule unless given: 100 tool increments of at most 3000 steps
         (more steps on grids finer than 100 points across, more increments where one would
-        exceed the contact radius, ``default_schedule``), each
+        exceed 3/4 of the contact radius, ``default_schedule``), each
         relaxed to a residual of 1e-2 with the tool force balanced by the fixture to
         relax_balance (docs/cutting.md, "Relaxed increments"); a budget of 60 000 steps
         where the tool moves every step (substeps = 1, as before the relaxed default)."""

@@ -116,8 +116,9 @@ def test_cutting_schedule_defaults_predictive_study_and_every_step():
 def test_the_default_schedule_grows_with_the_grid_beyond_100_points_across():
     """Finer than 100 points across, the step cap grows with the points across, 30 steps
     per point (ADR's relaxation time, docs/cutting.md "Step cap and increment on fine
-    grids"), and the tool moves by at most one dx per increment; up to 100 points across
-    the schedule is the measured 100 x 3000."""
+    grids"), and the tool moves by at most 3/4 of the contact radius (dx) per increment, the
+    share at which the force measured at n = 100 does not yet move; up to 100 points
+    across the schedule is the measured 100 x 3000."""
     for n in (60, 100):
         c = config.CuttingConfig(n=n)
         assert (c.steps, c.substeps) == (300_000, 3000)
@@ -125,21 +126,21 @@ def test_the_default_schedule_grows_with_the_grid_beyond_100_points_across():
         c = config.CuttingConfig(n=n)
         assert (c.steps, c.substeps) == (100 * cap, cap)
     c = config.CuttingConfig()  # n = 300: dx = 8/300 mm, 3 mm of travel
-    assert (c.steps // c.substeps, c.substeps) == (113, 9000)
-    assert c.cut_length / (c.steps // c.substeps) <= c.dx
+    assert (c.steps // c.substeps, c.substeps) == (150, 9000)
+    assert c.cut_length / (c.steps // c.substeps) <= 0.75 * c.dx * (1 + 1e-12)
     # the same run as the spelled-out settings of docs/cutting.md's n = 300 runs
-    d = config.CuttingConfig(increment_dx=1.0, substeps=9000)
+    d = config.CuttingConfig(increment_dx=0.75, substeps=9000)
     assert (d.steps, d.substeps) == (c.steps, c.substeps)
     # a tall workpiece is more points across than n: its height sets the cap
     tall = config.CuttingConfig(n=100, height=24.0)
     assert tall.substeps == 9000 and tall.steps // tall.substeps == 100
-    # a long travel: more increments, never more than dx each
+    # a long travel: more increments, never more than 3/4 dx each
     long = config.CuttingConfig(n=200, cut_length=6.0)
-    assert (long.steps // long.substeps, long.substeps) == (150, 6000)
+    assert (long.steps // long.substeps, long.substeps) == (200, 6000)
     # the finest grid a cut accepts: the default stays within substeps' own bound
     assert config.CuttingConfig(n=4000).substeps == config.SUBSTEPS_MAX
     # given settings win: substeps alone keeps the default's increments, the preset its own budget
-    assert config.CuttingConfig(substeps=9000).steps == 113 * 9000
+    assert config.CuttingConfig(substeps=9000).steps == 150 * 9000
     assert config.CuttingConfig(n=100, substeps=2000).steps == 100 * 2000
     assert config.CuttingConfig(preset="study").steps == 4000
 
