@@ -278,6 +278,47 @@ def contact_kernel(x, u, v, u_ref, use_ref, active, tip, tool_d, grid_origin, ce
         out[k, 1] = f1
 
 
+@njit(cache=True)
+def contact_energy(x, u, active, tip, grid_origin, cell, nx, ny, start, tpts, r_sh, c_sh, vol_tool, wedge, volumes):
+    """The contact forces' potential, N mm: the energy ``contact_kernel``'s normal forces
+    store with the tool at ``tip`` and the points at x + u (friction stores none),
+
+        Phi = sum_k V_k [ sum_j c_sh V_j r_sh (1 - |y_j - y_k| / r_sh)^2 / 2
+                          + c_sh V_j depth_k^2 / (2 r_sh) ],
+
+    each pair within r_sh, depth_k that of ``penetration``: minus its gradient in y_k is
+    the kernel's force density on k.  Moving the tool by d with the points held changes
+    Phi by the work the tool does on the workpiece.  Serial: a diagnostic, summed in one
+    order on any thread count."""
+    total = 0.0
+    for k in range(x.shape[0]):
+        if not active[k]:
+            continue
+        p0 = x[k, 0] + u[k, 0] - tip[0]
+        p1 = x[k, 1] + u[k, 1] - tip[1]
+        ci = int(np.floor((p0 - grid_origin[0]) / cell))
+        cj = int(np.floor((p1 - grid_origin[1]) / cell))
+        if ci < 0 or cj < 0 or ci >= nx or cj >= ny:
+            continue
+        e = 0.0
+        depth, o0, o1 = penetration(p0, p1, wedge)
+        if depth > 0.0:
+            e += 0.5 * c_sh * vol_tool * depth * depth / r_sh
+        for a in range(max(ci - 1, 0), min(ci + 2, nx)):
+            for b in range(max(cj - 1, 0), min(cj + 2, ny)):
+                c = a * ny + b
+                for m in range(start[c], start[c + 1]):
+                    d0 = tpts[m, 0] - p0
+                    d1 = tpts[m, 1] - p1
+                    dist = np.sqrt(d0 * d0 + d1 * d1)
+                    if dist >= r_sh or dist == 0.0:
+                        continue
+                    g = 1.0 - dist / r_sh
+                    e += 0.5 * c_sh * vol_tool * r_sh * g * g
+        total += volumes[k] * e
+    return total
+
+
 #: the parts of the tool's surface a contact force is booked to (``face_of``), in the
 #: order of ``face_totals``'s rows and of the ``<face>_cutting_force_N`` columns
 TOOL_FACES = ("rake", "edge", "clearance")
@@ -398,6 +439,14 @@ class ToolContact:
             self.r_sh, self.c_sh, self.vol, self.mu, self.slip, self.wedge, force, scratch,
         )
         return scratch
+
+    def energy(self, x, u, active, volumes, tip=None) -> float:
+        """The contact forces' potential with the tool at ``tip`` (where it is now), N mm
+        (``contact_energy``)."""
+        g = self.grid
+        at = self.tip if tip is None else np.asarray(tip, dtype=np.float64)
+        return contact_energy(x, u, active, at, g.origin, g.cell, g.shape[0], g.shape[1], g.start, g.points,
+                              self.r_sh, self.c_sh, self.vol, self.wedge, volumes)
 
     def face_forces(self, x, u, out, volumes) -> np.ndarray:
         """(3, 2) force on the tool, N, from its rake face, edge and clearance face

@@ -30,7 +30,7 @@ from .provenance import command_for
 from .scheduler import connect, lost
 
 #: the energy audit (docs/cutting.md, "Energy of a cut"); empty for the study's law
-ENERGY_COLUMNS = ("tool_work_Nmm", "dissipated_energy_Nmm", "dissipated_energy_fibre_Nmm", "dissipated_energy_matrix_Nmm")
+ENERGY_COLUMNS = ("tool_work_Nmm", "tool_increment_work_Nmm", "dissipated_energy_Nmm", "dissipated_energy_fibre_Nmm", "dissipated_energy_matrix_Nmm")
 
 COLUMNS = ["fiber_angle_deg", "mean_cutting_force_N", "mean_thrust_force_N", "cutting_force_std_N", "cutting_force_ci95_N",
            "thrust_force_std_N", "thrust_force_ci95_N", "equilibrium_imbalance", "damage_depth_mm", "steady_damage_depth_mm",

@@ -66,6 +66,8 @@ def test_resume_across_increment_boundaries(tmp_path, case):
         fresh.run(progress=False)
         for a, b in zip(_state(ref), _state(fresh)):
             assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), f"stop at step {m}"
+        if solver == "friction":  # the work of the tool's moves goes on from where it stopped
+            assert fresh.loading.increment_work == ref.loading.increment_work > 0.0
 
 
 def test_checkpoint_of_another_config_is_refused(tmp_path):

@@ -206,3 +206,33 @@ def test_each_contact_force_is_booked_to_the_part_of_the_tool_nearest_its_point(
     one = tool.face_forces(p, np.zeros_like(p), out[:1], vol[:1])
     assert np.all(one[1:] == 0.0) and one[0] @ nr > 0.9 * np.linalg.norm(one[0])
     np.testing.assert_array_equal(one[0], -out[0] * vol[0])
+
+
+@pytest.mark.parametrize("r_e", [0.0, 0.05])
+def test_the_contact_energy_is_the_potential_of_the_contact_forces(r_e):
+    """``contact_energy`` is the potential of the normal contact forces: moving the tool by
+    d with the points held changes it by the work the tool does on them, (minus the force
+    on the tool) . d, to first order. A cloud of points around the edge, some inside the
+    tool, with unequal volumes; central differences at 1e-6 dx, where the force is
+    continuous (test above) and the difference errs by O(step^2) away from the points
+    crossing r_sh or a face in that step, so 1e-5 of the force bounds it."""
+    dx = 0.02
+    g = ToolGeometry(25.0, 20.0, r_e)
+    tool = ToolContact(g, dx=dx, thickness=1.0, r_sh=dx, c_sh=1.0e6, rake_length=0.6, clearance_length=0.4)
+    rng = np.random.default_rng(7)
+    x = g.eroded_apex(r_e) + rng.uniform(-0.08, 0.3, size=(600, 2))
+    vol = rng.uniform(0.5, 1.5, size=len(x)) * dx * dx
+    active = np.ones(len(x), bool)
+    force, out = np.zeros_like(x), np.zeros_like(x)
+    tool.apply(x, np.zeros_like(x), np.zeros_like(x), active, force, out)
+    on_tool = -(out * vol[:, None]).sum(axis=0)  # N
+    assert np.count_nonzero(np.abs(out).sum(axis=1)) > 50 and g.distance_outside(x).min() == 0.0
+    h = 1e-6 * dx
+    for axis in (0, 1):
+        e = np.zeros(2)
+        e[axis] = h
+        dphi = tool.energy(x, np.zeros_like(x), active, vol, tip=tool.tip + e) - tool.energy(x, np.zeros_like(x), active, vol, tip=tool.tip - e)
+        assert dphi / (2 * h) == pytest.approx(-on_tool[axis], rel=1e-5, abs=1e-5 * np.linalg.norm(on_tool))
+    # no point in range: no energy; inactive points store none
+    assert tool.energy(x, np.zeros_like(x), active, vol, tip=np.array([50.0, 50.0])) == 0.0
+    assert tool.energy(x, np.zeros_like(x), np.zeros(len(x), bool), vol) == 0.0

@@ -98,6 +98,10 @@ class CuttingLoading(Loading):
         # the apex of the sharp wedge; an edge radius lifts the tool's lowest point above it,
         # so the apex goes that much below the cut line (ToolGeometry.lift)
         self.start_tip = tool_start(case, tool.geometry)
+        # the work the tool has done on the workpiece, N mm: with relaxed increments it moves
+        # only between them, the points held, so that work is the contact potential its
+        # moves added (``prescribe``); NaN where unknown (a checkpoint without it)
+        self.increment_work = 0.0
 
     @property
     def finished(self) -> bool:
@@ -114,6 +118,12 @@ class CuttingLoading(Loading):
         self.inc.begin(n)
         before = self.start_tip - np.array([self.increment * self.inc.k, 0.0])  # the tip as the increment began
         moved = n == 0 or not np.array_equal(self.tool.tip, self.start_tip - np.array([self.travel(), 0.0]))
+        if moved and self.case.substeps > 1:
+            # the move's work: the contact potential it adds with the points held (contact.
+            # contact_energy; the tool comes to its first place from out of range)
+            held = 0.0 if n == 0 else self.tool.energy(self.contact.x, u, self.contact.active, self.volumes, tip=before)
+            self._place_tool()
+            self.increment_work += self.tool.energy(self.contact.x, u, self.contact.active, self.volumes) - held
         self._place_tool()
         if self.tool.mu > 0 and self.case.substeps > 1 and moved:
             # friction takes the sliding of the increment from here (contact.py)
@@ -206,10 +216,11 @@ class CuttingLoading(Loading):
         return (self.inc.done(), self.inc.count) if self.inc.adaptive else None
 
     def checkpoint_state(self) -> dict:
-        return self.inc.state()
+        return {**self.inc.state(), "increment_work": self.increment_work}
 
     def restore_state(self, d: dict) -> None:
         self.inc.restore(d)
+        self.increment_work = float(d["increment_work"]) if "increment_work" in d else float("nan")
 
     def samples(self, hist) -> np.ndarray:
         """The steps the statistics are made of: with substeps > 1 the last, relaxed step of
@@ -366,9 +377,12 @@ class CuttingLoading(Loading):
         and matrix bonds apart, N mm (the dissipated ones None for the study's law, which
         keeps no record). The work is not a bound of the dissipation: where a crack runs
         unstably within an increment, the energy it releases is not in the relaxed
-        states' forces."""
+        states' forces. The work of the tool's moves (``increment_work``, relaxed
+        increments only) is: it is all the energy the workpiece took in."""
+        work = self.increment_work if self.case.substeps > 1 and np.isfinite(self.increment_work) else None
         return {
             "tool_work_Nmm": self.tool_work(hist),
+            "tool_increment_work_Nmm": work,
             **sim.dissipation_summary(),
         }
 
