@@ -207,6 +207,19 @@ def penetration(p0, p1, wedge):
     return re - best, n0 / best, n1 / best
 
 
+@njit(cache=True)
+def tool_cell(x, u, k, tip, grid_origin, cell, nx, ny):
+    """Point k's current position in the tool frame and the cell of the tool's grid it is
+    in, or cell (-1, -1) outside the grid (no tool point within reach)."""
+    p0 = x[k, 0] + u[k, 0] - tip[0]
+    p1 = x[k, 1] + u[k, 1] - tip[1]
+    ci = int(np.floor((p0 - grid_origin[0]) / cell))
+    cj = int(np.floor((p1 - grid_origin[1]) / cell))
+    if ci < 0 or cj < 0 or ci >= nx or cj >= ny:
+        return p0, p1, -1, -1
+    return p0, p1, ci, cj
+
+
 @njit(parallel=True, cache=True)
 def contact_kernel(x, u, v, u_ref, use_ref, active, tip, tool_d, grid_origin, cell, nx, ny, start, tpts, r_sh, c_sh, vol_tool, mu, slip,
                    wedge, force, out):
@@ -227,12 +240,8 @@ def contact_kernel(x, u, v, u_ref, use_ref, active, tip, tool_d, grid_origin, ce
         out[k, 1] = 0.0
         if not active[k]:
             continue
-        # current position in the tool frame
-        p0 = x[k, 0] + u[k, 0] - tip[0]
-        p1 = x[k, 1] + u[k, 1] - tip[1]
-        ci = int(np.floor((p0 - grid_origin[0]) / cell))
-        cj = int(np.floor((p1 - grid_origin[1]) / cell))
-        if ci < 0 or cj < 0 or ci >= nx or cj >= ny:
+        p0, p1, ci, cj = tool_cell(x, u, k, tip, grid_origin, cell, nx, ny)
+        if ci < 0:
             continue
         f0 = 0.0
         f1 = 0.0
@@ -294,11 +303,8 @@ def contact_energy(x, u, active, tip, grid_origin, cell, nx, ny, start, tpts, r_
     for k in range(x.shape[0]):
         if not active[k]:
             continue
-        p0 = x[k, 0] + u[k, 0] - tip[0]
-        p1 = x[k, 1] + u[k, 1] - tip[1]
-        ci = int(np.floor((p0 - grid_origin[0]) / cell))
-        cj = int(np.floor((p1 - grid_origin[1]) / cell))
-        if ci < 0 or cj < 0 or ci >= nx or cj >= ny:
+        p0, p1, ci, cj = tool_cell(x, u, k, tip, grid_origin, cell, nx, ny)
+        if ci < 0:
             continue
         e = 0.0
         depth, o0, o1 = penetration(p0, p1, wedge)
