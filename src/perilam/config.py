@@ -364,7 +364,7 @@ INCREMENTS_DEFAULT = 100
 #: schedule may not exceed is r_sh itself). Measured at n = 100, 90 deg (docs/cutting.md,
 #: "Step cap and increment on fine grids"): increments of 0.236-0.75 r_sh give the same F_c
 #: within 3 % and the same damage depth; at 1.0 r_sh the tool squeezes the layer between its
-#: faces, F_c halves and the fibre bonds dissipate 3.6 times the tool's work. 0.75 is the
+#: faces, F_c halves and the fibre bonds dissipate 3.6 times the reported force's work. 0.75 is the
 #: share the default already takes at n = 200 (30 um at dx = 40 um)
 INCREMENT_SHARE = 0.75
 

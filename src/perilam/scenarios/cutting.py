@@ -118,13 +118,13 @@ class CuttingLoading(Loading):
         self.inc.begin(n)
         before = self.start_tip - np.array([self.increment * self.inc.k, 0.0])  # the tip as the increment began
         moved = n == 0 or not np.array_equal(self.tool.tip, self.start_tip - np.array([self.travel(), 0.0]))
-        if moved and self.case.substeps > 1:
-            # the move's work: the contact potential it adds with the points held (contact.
-            # contact_energy; the tool comes to its first place from out of range)
-            held = 0.0 if n == 0 else self.tool.energy(self.contact.x, u, self.contact.active, self.volumes, tip=before)
-            self._place_tool()
-            self.increment_work += self.tool.energy(self.contact.x, u, self.contact.active, self.volumes) - held
+        # a move's work: the contact potential it adds with the points held (contact.
+        # contact_energy; the tool comes to its first place from out of range)
+        audit = moved and self.case.substeps > 1
+        held = self.tool.energy(self.contact.x, u, self.contact.active, self.volumes, tip=before) if audit and n > 0 else 0.0
         self._place_tool()
+        if audit:
+            self.increment_work += self.tool.energy(self.contact.x, u, self.contact.active, self.volumes) - held
         if self.tool.mu > 0 and self.case.substeps > 1 and moved:
             # friction takes the sliding of the increment from here (contact.py)
             self.tool.begin_increment(u, before)
