@@ -365,7 +365,8 @@ INCREMENTS_DEFAULT = 100
 #: "Step cap and increment on fine grids"): increments of 0.236-0.75 r_sh give the same F_c
 #: within 3 % and the same damage depth; at 1.0 r_sh the tool squeezes the layer between its
 #: faces, F_c halves and the fibre bonds dissipate 3.6 times the reported force's work. 0.75 is the
-#: share the default already takes at n = 200 (30 um at dx = 40 um)
+#: share the default already takes at n = 200 (30 um at dx = 40 um). Not free of the
+#: increment: at 45 deg and n = 150, 0.75 against 0.5625 r_sh moves F_c by +15 %
 INCREMENT_SHARE = 0.75
 
 
